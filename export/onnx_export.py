@@ -1,0 +1,172 @@
+"""torch -> ONNX export of the pose and SDF networks, with metadata and a sha256 manifest.
+
+Files written to OUT (the shipped default goes to disn_cli/weights/):
+    pose.onnx        image (1, 3, S, S) -> RT (1, 3, 4)   [K is fixed: see metadata]
+    sdf_image.onnx   image (1, 3, S, S) -> global_term (1, 1, H), map0..map4 (1, H, h_k, w_k)
+                     (the fast form's per-image part: projected feature maps)
+    sdf_points.onnx  points (N, 3), RT (1, 3, 4), global_term, map0..map4 -> sdf (N,)
+                     metric SDF (object units, negative inside; binary: logit difference)
+    manifest.json    model version, files with sha256 and size, conventions version
+
+    python -m export.onnx_export --checkpoint runs/default/checkpoint.pt --out disn_cli/weights
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import onnx
+import torch
+from torch import nn
+
+from disn_cli import conventions as cv
+from models.networks import PoseNet, SDFNet
+from models.train import build_models, config_hash, load_checkpoint
+
+OPSET = 17
+N_MAPS = 5
+
+
+class PosePart(nn.Module):
+    def __init__(self, net: PoseNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, image):
+        return self.net(image)["RT"]
+
+
+class SDFImagePart(nn.Module):
+    def __init__(self, net: SDFNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, image):
+        global_term, maps = self.net.projected_image_features(image)
+        return (global_term, *maps)
+
+
+class SDFPointPart(nn.Module):
+    """points (N, 3) + camera + image part outputs -> (N,) metric SDF."""
+
+    def __init__(self, net: SDFNet, image_size_px: int):
+        super().__init__()
+        self.net = net
+        self.register_buffer("K", torch.tensor(cv.intrinsics(image_size_px), dtype=torch.float32)[None])
+
+    def forward(self, points, RT, global_term, map0, map1, map2, map3, map4):
+        out = self.net.decode_fast(global_term, [map0, map1, map2, map3, map4], self.K, RT, points[None])
+        return SDFNet.to_sdf(out, self.net.config.variant)[0]
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _export(module, args, path: Path, input_names, output_names, dynamic_axes) -> None:
+    module.eval()
+    torch.onnx.export(module, args, str(path), input_names=input_names, output_names=output_names,
+                      dynamic_axes=dynamic_axes, opset_version=OPSET, dynamo=False)
+
+
+def _set_metadata(path: Path, meta: dict) -> None:
+    model = onnx.load(str(path))
+    del model.metadata_props[:]
+    for k, v in meta.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = k, str(v)
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+
+
+def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
+                      image_size_px: int = cv.IMAGE_SIZE_PX) -> dict:
+    """Export a training checkpoint's networks to ``out``; returns the manifest."""
+    state = load_checkpoint(checkpoint)
+    sdf_net, pose_net = build_models(state)
+    if sdf_net is None or pose_net is None:
+        raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network")
+    out.mkdir(parents=True, exist_ok=True)
+    image = torch.rand(1, 3, image_size_px, image_size_px)
+    common = {
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "image_size_px": image_size_px,
+        "intrinsics": json.dumps(cv.intrinsics(image_size_px).tolist()),
+        "view_scale": cv.VIEW_SCALE,
+        "normalisation": "unit sphere: area-weighted surface centroid, max vertex radius 1",
+        "background_rgb": json.dumps(cv.BACKGROUND_RGB),
+        "iso_offset": 0.0,
+        "model_version": model_version,
+        "training_steps": state["step"],
+        "categories": json.dumps(state.get("categories", [])),
+    }
+    with torch.no_grad():
+        _export(PosePart(pose_net), (image,), out / "pose.onnx", ["image"], ["RT"], None)
+        _set_metadata(out / "pose.onnx", {**common, "role": "pose",
+                                          "parametrisation": pose_net.config.parametrisation,
+                                          "config_hash": config_hash(state["pose_config"]),
+                                          "config": json.dumps(state["pose_config"])})
+        image_part = SDFImagePart(sdf_net)
+        feats = image_part(image)
+        map_names = [f"map{i}" for i in range(N_MAPS)]
+        _export(image_part, (image,), out / "sdf_image.onnx", ["image"], ["global_term", *map_names], None)
+        variant = sdf_net.config.variant
+        sdf_meta = {**common, "variant": variant, "config_hash": config_hash(state["sdf_config"]),
+                    "config": json.dumps(state["sdf_config"]),
+                    "multiview": "false"}
+        _set_metadata(out / "sdf_image.onnx", {**sdf_meta, "role": "sdf_image"})
+        points = torch.rand(1000, 3) * 2 - 1
+        RT = pose_net(image)["RT"]
+        _export(SDFPointPart(sdf_net, image_size_px), (points, RT, *feats), out / "sdf_points.onnx",
+                ["points", "RT", "global_term", *map_names], ["sdf"],
+                {"points": {0: "n"}, "sdf": {0: "n"}})
+        _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points"})
+    files = {}
+    for name in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx"):
+        p = out / name
+        files[name] = {"sha256": sha256_file(p), "bytes": p.stat().st_size}
+    manifest = {"model_version": model_version, "conventions_version": cv.CONVENTIONS_VERSION,
+                "variant": variant, "multiview": False, "image_size_px": image_size_px,
+                "training_steps": state["step"], "files": files}
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    return manifest
+
+
+def torch_reference(checkpoint: Path):
+    """(sdf_fn(image, RT, points) -> sdf, pose_fn(image) -> RT) in torch, for parity checks."""
+    sdf_net, pose_net = build_models(load_checkpoint(checkpoint))
+
+    @torch.no_grad()
+    def sdf_fn(image, RT, points):
+        K = torch.tensor(cv.intrinsics(image.shape[-1]), dtype=torch.float32)[None]
+        out = sdf_net(image, K, RT, points[None], fast=False)
+        return SDFNet.to_sdf(out, sdf_net.config.variant)[0]
+
+    @torch.no_grad()
+    def pose_fn(image):
+        return pose_net(image)["RT"]
+
+    return sdf_fn, pose_fn
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m export.onnx_export", description=__doc__.split("\n")[0])
+    parser.add_argument("--checkpoint", type=Path, required=True)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--model-version", default="0.1.0")
+    args = parser.parse_args(argv)
+    manifest = export_checkpoint(args.checkpoint, args.out, args.model_version)
+    print(json.dumps(manifest, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

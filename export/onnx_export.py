@@ -14,7 +14,6 @@ Files written to OUT (the shipped default goes to disn_cli/weights/):
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 from pathlib import Path
@@ -24,6 +23,7 @@ import torch
 from torch import nn
 
 from disn_cli import conventions as cv
+from disn_cli.runtime import sha256_file
 from models.networks import PoseNet, SDFNet
 from models.train import build_models, config_hash, load_checkpoint
 
@@ -53,22 +53,13 @@ class SDFImagePart(nn.Module):
 class SDFPointPart(nn.Module):
     """points (N, 3) + camera + image part outputs -> (N,) metric SDF."""
 
-    def __init__(self, net: SDFNet, image_size_px: int):
+    def __init__(self, net: SDFNet):
         super().__init__()
         self.net = net
-        self.register_buffer("K", torch.tensor(cv.intrinsics(image_size_px), dtype=torch.float32)[None])
 
-    def forward(self, points, RT, global_term, map0, map1, map2, map3, map4):
-        out = self.net.decode_fast(global_term, [map0, map1, map2, map3, map4], self.K, RT, points[None])
+    def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
+        out = self.net.decode_fast(global_term, [map0, map1, map2, map3, map4], K, RT, points[None])
         return SDFNet.to_sdf(out, self.net.config.variant)[0]
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _export(module, args, path: Path, input_names, output_names, dynamic_axes) -> None:
@@ -125,8 +116,9 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
         _set_metadata(out / "sdf_image.onnx", {**sdf_meta, "role": "sdf_image"})
         points = torch.rand(1000, 3) * 2 - 1
         RT = pose_net(image)["RT"]
-        _export(SDFPointPart(sdf_net, image_size_px), (points, RT, *feats), out / "sdf_points.onnx",
-                ["points", "RT", "global_term", *map_names], ["sdf"],
+        K = torch.tensor(cv.intrinsics(image_size_px), dtype=torch.float32)[None]
+        _export(SDFPointPart(sdf_net), (points, K, RT, *feats), out / "sdf_points.onnx",
+                ["points", "K", "RT", "global_term", *map_names], ["sdf"],
                 {"points": {0: "n"}, "sdf": {0: "n"}})
         _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points"})
     files = {}
@@ -145,8 +137,7 @@ def torch_reference(checkpoint: Path):
     sdf_net, pose_net = build_models(load_checkpoint(checkpoint))
 
     @torch.no_grad()
-    def sdf_fn(image, RT, points):
-        K = torch.tensor(cv.intrinsics(image.shape[-1]), dtype=torch.float32)[None]
+    def sdf_fn(image, K, RT, points):
         out = sdf_net(image, K, RT, points[None], fast=False)
         return SDFNet.to_sdf(out, sdf_net.config.variant)[0]
 

@@ -1,0 +1,582 @@
+"""Meshes: surface extraction from an SDF grid, clean-up, colouring and export (numpy only core).
+
+Frames, units and the grid-to-object mapping are those of :mod:`disn_cli.conventions`; a mesh
+lives in the object frame (right-handed, +Y up) with faces wound counter-clockwise seen from
+outside, so face normals point out of the solid (the SDF is negative inside).
+
+Dependencies: numpy, scipy, scikit-image and trimesh (only its PLY, GLB and STL exporters, which
+need none of trimesh's optional packages: no embree, rtree or networkx).  Quadric simplification
+uses the optional ``fast-simplification`` package.  OBJ and OFF are written by a vectorised
+writer here (several times faster than trimesh's text exporters).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import secrets
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from disn_cli import camera
+from disn_cli import conventions as cv
+from disn_cli.errors import MeshError, OutputError, UsageError
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh in the object frame.
+
+    vertices: (V, 3) float32; faces: (F, 3) int64 indices into vertices, counter-clockwise seen
+    from outside; vertex_colors: (V, 4) uint8 RGBA or None.  Inputs are converted to these dtypes.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    vertex_colors: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float32).reshape(-1, 3)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
+        if len(self.faces) and (self.faces.min() < 0 or self.faces.max() >= len(self.vertices)):
+            raise ValueError("mesh faces index vertices that do not exist")
+        if self.vertex_colors is not None:
+            colors = np.asarray(self.vertex_colors)
+            if not np.issubdtype(colors.dtype, np.integer):
+                raise ValueError(f"vertex_colors must be uint8 RGBA, got {colors.dtype}")
+            if colors.shape != (len(self.vertices), 4):
+                raise ValueError(
+                    f"vertex_colors must be (V, 4) = ({len(self.vertices)}, 4), got {colors.shape}"
+                )
+            self.vertex_colors = np.ascontiguousarray(colors, dtype=np.uint8)
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+
+# --------------------------------------------------------------------------------------------
+# Surface extraction
+
+
+def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
+    """Closed, outward-oriented mesh of the ``level`` iso-surface of an SDF grid.
+
+    ``sdf_grid`` is (n, n, n), indexed [ix, iy, iz], node (i, j, k) at
+    ``conventions.grid_to_object([i, j, k], n)``; values are signed distances (any positive
+    scale, e.g. the network's ``SDF_SCALE`` x sdf), negative inside.  The solid is
+    ``{sdf < level}``; ``level`` > 0 grows it by ``level`` (in the grid's units).
+
+    Cells far from the surface that an evaluator skipped must hold a *finite value of the right
+    sign* (e.g. +/- a large number): only sign changes between neighbouring nodes make surface.
+    For robustness, +inf and -inf are accepted (as outside / inside) and NaN is treated as
+    outside (empty space); none of them may sit next to the surface, where the vertex position
+    is interpolated from the two node values.
+
+    The grid is padded with one layer of "outside" nodes before marching cubes, so a solid that
+    touches or crosses the cube's boundary is capped there (the caps lie on the cube's faces):
+    the mesh is always watertight.  Raises :class:`MeshError` when nothing is inside or nothing
+    is outside at that level.
+    """
+    from skimage.measure import marching_cubes
+
+    grid = np.asarray(sdf_grid)
+    if grid.ndim != 3 or len(set(grid.shape)) != 1 or grid.shape[0] < 2:
+        raise ValueError(f"sdf_grid must be (n, n, n) with n >= 2, got {grid.shape}")
+    level = float(level)
+    if not np.isfinite(level):
+        raise UsageError(f"--level must be a finite number, got {level}")
+    n = grid.shape[0]
+
+    finite = np.isfinite(grid)
+    all_finite = bool(finite.all())
+    values = grid if all_finite else grid[finite]
+    has_inside = bool((grid < level).any())  # -inf counts as inside, NaN as neither
+    has_outside = bool((grid > level).any()) or (not all_finite and bool(np.isnan(grid).any()))
+    if not has_inside or not has_outside:
+        where = "outside" if not has_inside else "inside"
+        raise MeshError(
+            f"no surface at level {level:g}: the predicted field is all {where}; "
+            "try another --level"
+        )
+
+    # Far value: much larger than any deviation from `level` in the grid, so a cap (between a
+    # padding node and an inside node) sits within ~1e-4 cell of the boundary node.
+    spread = 1.0
+    if values.size:
+        spread = max(abs(float(values.max()) - level), abs(float(values.min()) - level), 1.0)
+    far = min(1e4 * spread, 1e30)
+    padded = np.full((n + 2,) * 3, level + far, dtype=np.float32)
+    padded[1:-1, 1:-1, 1:-1] = grid
+    if not all_finite:
+        inner = padded[1:-1, 1:-1, 1:-1]
+        inner[np.isnan(inner) | (inner == np.inf)] = level + far
+        inner[inner == -np.inf] = level - far
+
+    try:
+        verts, faces, _, _ = marching_cubes(padded, level)
+    except RuntimeError as exc:  # "No surface found at the given iso value."
+        raise MeshError(
+            f"no surface at level {level:g}: the predicted field is all inside/outside; "
+            "try another --level"
+        ) from exc
+    del padded
+    if len(faces) == 0:
+        raise MeshError(
+            f"no surface at level {level:g}: the predicted field is all inside/outside; "
+            "try another --level"
+        )
+
+    # Padded index -> grid index (caps land a hair outside [0, n - 1]: clamp onto the cube).
+    index = np.clip(verts.astype(np.float64) - 1.0, 0.0, n - 1.0)
+    vertices = cv.grid_to_object(index, n)
+    faces = np.asarray(faces, dtype=np.int64)
+    # The mesh is closed and encloses {sdf < level}: outward winding <=> positive volume.
+    # (Checked at run time rather than trusting marching_cubes' gradient_direction naming.)
+    if _signed_volume(vertices, faces) < 0:
+        faces = faces[:, [0, 2, 1]]
+    return Mesh(vertices.astype(np.float32), faces)
+
+
+def _signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Signed volume enclosed by a closed triangle mesh (positive when wound outward)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    a, b, c = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+    return float(np.einsum("ij,ij->", a, np.cross(b, c)) / 6.0)
+
+
+def signed_volume(mesh: Mesh) -> float:
+    """Signed volume of a closed mesh in object units^3 (positive for outward winding)."""
+    return _signed_volume(mesh.vertices, mesh.faces)
+
+
+def is_watertight(mesh: Mesh) -> bool:
+    """True when every edge is shared by exactly two faces, used once in each direction."""
+    f = mesh.faces
+    if len(f) == 0:
+        return False
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = np.int64(len(mesh.vertices))
+    fwd = directed[:, 0] * n + directed[:, 1]
+    rev = directed[:, 1] * n + directed[:, 0]
+    if len(np.unique(fwd)) != len(fwd):  # an edge used twice in the same direction
+        return False
+    return bool(np.isin(rev, fwd, assume_unique=True).all())
+
+
+# --------------------------------------------------------------------------------------------
+# Clean-up
+
+
+def _compact(mesh: Mesh, keep_faces: np.ndarray) -> Mesh:
+    """The mesh restricted to the faces selected by the boolean mask, unused vertices dropped."""
+    faces = mesh.faces[keep_faces]
+    used = np.zeros(len(mesh.vertices), dtype=bool)
+    used[faces.ravel()] = True
+    remap = np.cumsum(used, dtype=np.int64) - 1
+    colors = None if mesh.vertex_colors is None else mesh.vertex_colors[used]
+    return Mesh(mesh.vertices[used], remap[faces], colors)
+
+
+def face_components(mesh: Mesh) -> np.ndarray:
+    """(F,) int labels of connected parts (faces sharing a vertex position are connected)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    # Vertices at the same position count as one (marching cubes output shares them already;
+    # meshes from elsewhere may not).
+    keys = np.ascontiguousarray(mesh.vertices).view(np.dtype((np.void, 12))).ravel()
+    _, node = np.unique(keys, return_inverse=True)
+    node = node.ravel()
+    f = node[mesh.faces]
+    n = int(node.max()) + 1 if len(node) else 0
+    rows = np.concatenate([f[:, 0], f[:, 1]])
+    cols = np.concatenate([f[:, 1], f[:, 2]])
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels[f[:, 0]]
+
+
+def remove_small_components(mesh: Mesh, min_ratio: float = 0.3) -> Mesh:
+    """Drop connected parts whose surface area is below ``min_ratio`` x the largest part's.
+
+    DISN's official post-processing (floaters from the network are small, separate shells).
+    ``min_ratio`` 0 keeps everything; 1 keeps only the largest part (and ties).
+    """
+    if not 0.0 <= min_ratio <= 1.0:
+        raise UsageError(f"the component ratio must be within [0, 1], got {min_ratio}")
+    if len(mesh.faces) == 0 or min_ratio == 0.0:
+        return mesh
+    labels = face_components(mesh)
+    v = mesh.vertices.astype(np.float64)
+    tri = v[mesh.faces]
+    areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    part_area = np.bincount(labels, weights=areas)
+    keep_parts = part_area >= min_ratio * part_area.max()
+    if keep_parts.all():
+        return mesh
+    return _compact(mesh, keep_parts[labels])
+
+
+def simplify(mesh: Mesh, target_faces: int) -> Mesh:
+    """Quadric-error decimation to about ``target_faces`` faces (fast-simplification package).
+
+    Colours follow the nearest original vertex.  A watertight input stays watertight in
+    practice (edge collapses keep the mesh closed); the result is not re-checked here
+    (see :func:`is_watertight`).  A mesh already at or below the target is returned unchanged.
+    Not thread-safe (fast-simplification keeps global state).
+    """
+    target_faces = int(target_faces)
+    if target_faces < 4:
+        raise UsageError(f"--faces must be at least 4, got {target_faces}")
+    if len(mesh.faces) <= target_faces:
+        return mesh
+    try:
+        import fast_simplification
+    except ImportError:
+        raise UsageError(
+            "--faces needs the optional package fast-simplification: pip install 'disn[simplify]'"
+        ) from None
+    points, faces = fast_simplification.simplify(
+        mesh.vertices.astype(np.float64), mesh.faces, target_count=target_faces
+    )
+    points = np.asarray(points, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    colors = None
+    if mesh.vertex_colors is not None and len(points):
+        from scipy.spatial import cKDTree
+
+        _, nearest = cKDTree(mesh.vertices.astype(np.float64)).query(points)
+        colors = mesh.vertex_colors[nearest]
+    out = Mesh(points, faces, colors)
+    if len(out.faces):
+        out = _compact(out, np.ones(len(out.faces), dtype=bool))  # drop unused vertices
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Colour and scale
+
+
+def color_from_image(mesh: Mesh, image_rgb: np.ndarray, K: np.ndarray, RT: np.ndarray) -> Mesh:
+    """Vertex colours sampled from the input image through the camera (K, RT).
+
+    ``image_rgb``: (H, W, 3) float in [0, 1] (uint8 and an extra alpha channel are accepted).
+    Each vertex is projected with :func:`camera.project` (pixel centres at integer + 0.5) and the
+    image is sampled bilinearly, clamped to the image border.  There is no occlusion test:
+    hidden vertices take the colour of the pixel they project to, like DISN's local features.
+    """
+    image = np.asarray(image_rgb)
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise ValueError(f"image must be (H, W, 3), got {image.shape}")
+    image = image[..., :3]
+    image = image / 255.0 if image.dtype == np.uint8 else image.astype(np.float64)
+    h, w = image.shape[:2]
+
+    uv = camera.project(mesh.vertices.astype(np.float64), np.asarray(K), np.asarray(RT))
+    uv = np.nan_to_num(uv, nan=0.0, posinf=0.0, neginf=0.0)
+    x = np.clip(uv[:, 0] - 0.5, 0.0, w - 1.0)
+    y = np.clip(uv[:, 1] - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), max(w - 2, 0))
+    y0 = np.minimum(np.floor(y).astype(np.int64), max(h - 2, 0))
+    x1 = np.minimum(x0 + 1, w - 1)
+    y1 = np.minimum(y0 + 1, h - 1)
+    wx = (x - x0)[:, None]
+    wy = (y - y0)[:, None]
+    rgb = (
+        image[y0, x0] * ((1 - wx) * (1 - wy))
+        + image[y0, x1] * (wx * (1 - wy))
+        + image[y1, x0] * ((1 - wx) * wy)
+        + image[y1, x1] * (wx * wy)
+    )
+    colors = np.empty((len(mesh.vertices), 4), dtype=np.uint8)
+    colors[:, :3] = np.rint(np.clip(rgb, 0.0, 1.0) * 255.0)
+    colors[:, 3] = 255
+    return Mesh(mesh.vertices, mesh.faces, colors)
+
+
+def scaled(mesh: Mesh, scale: float) -> Mesh:
+    """The mesh with its vertices multiplied by ``scale`` (> 0; keeps the winding)."""
+    scale = float(scale)
+    if not (np.isfinite(scale) and scale > 0):
+        raise UsageError(f"--scale must be a positive number, got {scale}")
+    return Mesh(mesh.vertices * np.float32(scale), mesh.faces, mesh.vertex_colors)
+
+
+# --------------------------------------------------------------------------------------------
+# Vectorised text formatting (OBJ, OFF): rows of ASCII assembled in a uint8 matrix, where 0
+# marks "no character", then flattened in one pass.
+
+
+def _const(text: str, rows: int) -> np.ndarray:
+    return np.broadcast_to(np.frombuffer(text.encode("ascii"), dtype=np.uint8), (rows, len(text)))
+
+
+def _int_columns(q: np.ndarray) -> np.ndarray:
+    """(N,) non-negative int64 -> (N, D) ASCII digits, leading zeros blanked (0)."""
+    top = int(q.max()) if len(q) else 0
+    ndig = len(str(top))
+    powers = 10 ** np.arange(ndig - 1, -1, -1, dtype=np.int64)
+    digits = ((q[:, None] // powers) % 10 + 48).astype(np.uint8)
+    lead = q[:, None] < powers
+    lead[:, -1] = False
+    digits[lead] = 0
+    return digits
+
+
+def _float_columns(x: np.ndarray, decimals: int) -> np.ndarray:
+    """(N,) float64 -> (N, W) ASCII fixed-point with ``decimals`` digits after the point."""
+    q = np.rint(np.abs(x) * 10.0**decimals).astype(np.int64)
+    unit = np.int64(10**decimals)
+    sign = np.where((x < 0) & (q > 0), np.uint8(ord("-")), np.uint8(0))[:, None]
+    parts = [sign, _int_columns(q // unit)]
+    if decimals:
+        parts += [_const(".", len(x)), _int_columns(q % unit + unit)[:, 1:]]
+    return np.concatenate(parts, axis=1)
+
+
+def _rows(fields: list[np.ndarray]) -> bytes:
+    mat = np.concatenate(fields, axis=1).ravel()
+    return mat[mat != 0].tobytes()
+
+
+def _coordinate_decimals(vertices: np.ndarray) -> int:
+    """Digits after the point for ~1e-7 resolution relative to the mesh's extent (float32)."""
+    top = float(np.abs(vertices).max()) if len(vertices) else 1.0
+    if not np.isfinite(top):
+        raise ValueError("mesh has non-finite vertex coordinates")
+    return int(np.clip(7 - np.floor(np.log10(max(top, 1e-30))), 1, 15))
+
+
+def _vertex_rows(prefix: str, mesh: Mesh, with_colors: bool) -> bytes:
+    v = mesh.vertices.astype(np.float64)
+    n = len(v)
+    if n == 0:
+        return b""
+    dec = _coordinate_decimals(v)
+    fields = [_const(prefix, n)] if prefix else []
+    for axis in range(3):
+        if axis:
+            fields.append(_const(" ", n))
+        fields.append(_float_columns(v[:, axis], dec))
+    if with_colors:
+        lut = np.array([list(f"{i / 255:.4f}".encode()) for i in range(256)], dtype=np.uint8)
+        for channel in range(3):
+            fields += [_const(" ", n), lut[mesh.vertex_colors[:, channel]]]
+    fields.append(_const("\n", n))
+    return _rows(fields)
+
+
+def _face_rows(prefix: str, faces: np.ndarray) -> bytes:
+    n = len(faces)
+    if n == 0:
+        return b""
+    fields = [_const(prefix, n)]
+    for k in range(3):
+        if k:
+            fields.append(_const(" ", n))
+        fields.append(_int_columns(faces[:, k]))
+    fields.append(_const("\n", n))
+    return _rows(fields)
+
+
+# --------------------------------------------------------------------------------------------
+# Exporters
+
+
+@dataclass(frozen=True)
+class Exporter:
+    """A mesh file format: ``extension`` (no dot) is the registry key and the ``fmt`` name."""
+
+    name: str
+    extension: str
+    supports_color: bool
+    write: Callable[[Mesh], bytes]
+
+
+def _write_obj(mesh: Mesh) -> bytes:
+    """Wavefront OBJ; colours as ``v x y z r g b`` (0..1, no alpha: Blender, trimesh, MeshLab)."""
+    header = b"# disn reconstruction (object frame, +Y up)\n"
+    verts = _vertex_rows("v ", mesh, mesh.vertex_colors is not None)
+    return header + verts + _face_rows("f ", mesh.faces + 1)
+
+
+def _write_off(mesh: Mesh) -> bytes:
+    header = f"OFF\n{len(mesh.vertices)} {len(mesh.faces)} 0\n".encode("ascii")
+    return header + _vertex_rows("", mesh, False) + _face_rows("3 ", mesh.faces)
+
+
+def _to_trimesh(mesh: Mesh):
+    import trimesh
+
+    return trimesh.Trimesh(
+        vertices=mesh.vertices,
+        faces=mesh.faces,
+        vertex_colors=mesh.vertex_colors,
+        process=False,
+        validate=False,
+    )
+
+
+def _trimesh_writer(file_type: str) -> Callable[[Mesh], bytes]:
+    def write(mesh: Mesh) -> bytes:
+        data = _to_trimesh(mesh).export(file_type=file_type)
+        return data.encode("utf-8") if isinstance(data, str) else bytes(data)
+
+    write.__name__ = f"_write_{file_type}"
+    return write
+
+
+#: Registry of output formats, keyed by file extension (lower case, no dot).
+EXPORTERS: dict[str, Exporter] = {
+    e.extension: e
+    for e in (
+        Exporter("Wavefront OBJ", "obj", True, _write_obj),
+        # trimesh: binary little-endian, float32 x y z, uchar RGBA per vertex, int face lists.
+        Exporter("PLY (binary)", "ply", True, _trimesh_writer("ply")),
+        # trimesh: glTF 2.0 binary, POSITION float32 + COLOR_0 normalised uint8 RGBA; +Y up.
+        Exporter("glTF binary", "glb", True, _trimesh_writer("glb")),
+        Exporter("STL (binary)", "stl", False, _trimesh_writer("stl")),
+        Exporter("OFF", "off", False, _write_off),
+    )
+}
+
+
+def _supported() -> str:
+    return ", ".join("." + ext for ext in EXPORTERS)
+
+
+def _exporter(fmt: str) -> Exporter:
+    key = str(fmt).lower().lstrip(".")
+    if key not in EXPORTERS:
+        raise UsageError(f"unknown mesh format {fmt!r}; supported: {_supported()}")
+    return EXPORTERS[key]
+
+
+def format_from_path(path: str | os.PathLike) -> str:
+    """Format key (registry extension) of an output path, from its extension."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in EXPORTERS:
+        what = f"extension '.{suffix}'" if suffix else "no extension"
+        raise UsageError(f"{path}: {what} is not a mesh format; use one of {_supported()}")
+    return suffix
+
+
+def mesh_bytes(mesh: Mesh, fmt: str) -> bytes:
+    """The mesh serialised in ``fmt`` (a registry key such as "obj"), e.g. for stdout."""
+    return _exporter(fmt).write(mesh)
+
+
+def _output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
+    parent = os.path.dirname(os.path.abspath(path))
+    code = exc.errno
+    if code in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
+        why = f"no space left on the device of {parent}"
+    elif code == errno.EFBIG:
+        why = "file too large (file system or process limit)"
+    elif code in (errno.EACCES, errno.EPERM):
+        why = f"permission denied: cannot write in {parent}"
+    elif code == errno.EROFS:
+        why = f"{parent} is on a read-only file system"
+    elif code == errno.ENOENT:
+        why = f"directory {parent} does not exist"
+    elif code == errno.ENOTDIR:
+        why = f"{parent} is not a directory"
+    elif code == errno.EISDIR:
+        why = "is a directory"
+    else:
+        why = f"cannot write: {exc.strerror or exc}"
+    return OutputError(f"{path}: {why}")
+
+
+def write_mesh_atomic(
+    mesh: Mesh, path: str | os.PathLike, fmt: str | None = None, force: bool = False
+) -> int:
+    """Write the mesh to ``path`` atomically; returns the number of bytes written.
+
+    The data goes to a hidden temporary file ``.<name>.<random>.tmp`` in the same directory,
+    is fsync'ed and renamed over ``path``: readers see the old file or the complete new one,
+    never a partial one, and the temporary file is removed on any failure (KeyboardInterrupt
+    included).  ``fmt`` defaults to the path's extension.  Raises :class:`OutputError` when
+    ``path`` exists and ``force`` is false, or when the directory is missing or unwritable or
+    the disk is full.  With ``force`` an existing file (or symlink, which is replaced itself)
+    is overwritten; new files get the usual permissions (0666 minus the umask).
+    """
+    path_str = os.fspath(path)
+    exporter = _exporter(fmt) if fmt is not None else EXPORTERS[format_from_path(path_str)]
+    if os.path.isdir(path_str):
+        raise OutputError(f"{path_str}: is a directory")
+    if not force and os.path.lexists(path_str):
+        raise OutputError(f"{path_str}: already exists; pass --force to overwrite")
+
+    data = exporter.write(mesh)
+
+    directory, name = os.path.split(os.path.abspath(path_str))
+    tmp = None
+    try:
+        for _ in range(100):
+            candidate = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
+            try:
+                fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            except FileExistsError:
+                continue
+            tmp = candidate
+            break
+        else:
+            raise OutputError(f"{path_str}: cannot create a temporary file in {directory}")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        if force:
+            os.replace(tmp, path_str)
+        else:
+            _publish_no_clobber(tmp, path_str)
+        tmp = None
+    except OSError as exc:
+        raise _output_error(path_str, exc) from exc
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    _fsync_dir(directory)
+    return len(data)
+
+
+def _publish_no_clobber(tmp: str, path: str) -> None:
+    """Rename tmp to path unless path exists (atomically where the file system has links)."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputError(f"{path}: already exists; pass --force to overwrite") from None
+    except OSError:  # no hard links here (e.g. FAT, some network file systems)
+        if os.path.lexists(path):
+            raise OutputError(f"{path}: already exists; pass --force to overwrite") from None
+        os.replace(tmp, path)
+        return
+    try:
+        os.unlink(tmp)
+    except OSError:  # the output is complete; a stray hard link is all that is left
+        pass
+
+
+def _fsync_dir(directory: str) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -1,0 +1,382 @@
+"""Coarse-to-fine (octree) evaluation of a signed distance field on the reconstruction grid.
+
+The reconstruction evaluates an SDF network f over a regular grid and runs marching cubes on the
+result.  Most of the grid is far from the surface; this module evaluates the network only where
+the surface can be and fills the rest from coarser samples, so that marching cubes produces the
+same mesh as on the dense grid for a fraction of the evaluations.
+
+Grid layout (one convention, shared with :func:`evaluate_dense`)
+    ``resolution`` counts CELLS per axis.  The grid has ``resolution + 1`` NODES per axis (DISN's
+    257^3 for 256), at ``conventions.grid_axis(resolution + 1)`` on x, y and z, and arrays are
+    indexed ``[ix, iy, iz]``.  With cell counts, halving nests exactly: node i of the grid with c
+    cells is node 2i of the grid with 2c cells, so every coarse sample is reused as a fine node.
+    Use :func:`grid_nodes` to go from a resolution to the node count that ``conventions`` takes,
+    e.g. ``conventions.grid_to_object(marching_cubes_vertices, grid_nodes(resolution))``.
+
+Levels
+    The coarsest grid has ``resolution / 2**k`` cells for the largest k that keeps that an integer
+    no smaller than ``base_resolution`` (see :func:`level_resolutions`); 256 with base 32 gives
+    32 -> 64 -> 128 -> 256 cells (33, 65, 129, 257 nodes).  The coarsest grid is evaluated densely.
+
+Refinement rule
+    Let g = f - level.  A cell with edge h is subdivided when
+
+        min over its 8 corners |g|  <=  safety_factor * (sqrt(3) / 2) * h,
+
+    or when its corners disagree in sign.
+
+    Every point of a cell is within half the cell diagonal, sqrt(3)/2 h, of one of its corners, so
+    for a field whose Lipschitz constant is at most ``safety_factor`` a cell that fails the test
+    cannot contain a point with g = 0: g keeps one strict sign over the whole (closed) cell.  The
+    test asks how far the surface can be, not whether the corners change sign: a part thinner than
+    a coarse cell that falls between coarse samples (all corners outside) is still refined, which
+    OccNet's sign-change rule (MISE) misses.  An exact SDF is 1-Lipschitz; a learned one is not
+    exactly, hence the safety factor (default 1.5).  The sign-change test is a backstop only: for
+    a field within the Lipschitz bound a sign change already implies min |g| <= margin; for a
+    steeper one it keeps at least what MISE would keep.
+
+    Only children of refined cells are candidates at the next level (an octree).  Nodes of a
+    candidate cell are evaluated exactly once (coarse nodes are reused, shared nodes deduplicated).
+    A node of the fine grid that lies in no refined cell is set by trilinear interpolation of the
+    coarse grid: the corners of its unrefined cell share one sign, so the interpolated value has
+    that sign too, the true sign of the field there.
+
+Guarantee (for a field that is deterministic per point and Lipschitz <= safety_factor, in object
+units)
+    the octree grid has the sign of the dense grid at EVERY node, and both endpoints of every edge
+    along which the sign changes hold exact values (a zero on that edge lies in a chain of cells
+    that all pass the test, down to a finest cell having that edge), so marching cubes returns
+    the same vertices and faces as on the dense grid.  A steeper field loses that guarantee: a
+    part whose |g| at all corners of a coarse cell exceeds the margin is not found (e.g. a tiny
+    blob near the centre of a coarse cell), while parts that the coarse samples do see are still
+    refined.  Raise ``safety_factor`` (or ``base_resolution``) for such fields.
+
+Units
+    ``sdf_fn`` must return the SDF in object units (conventions: unit-sphere radius 1, negative
+    inside).  A network output scaled by ``conventions.SDF_SCALE`` must be divided by it first, or
+    the safety factor multiplied by it; otherwise the margin is ten times too small.
+
+numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from disn_cli import conventions
+
+#: ``sdf_fn(points)``: points (N, 3) float32 C-contiguous, object frame -> (N,) float32 SDF.
+SdfFn = Callable[[np.ndarray], np.ndarray]
+#: ``progress(level_index, levels, done, total)``: points done / to do at that level.
+ProgressFn = Callable[[int, int, int, int], None]
+
+#: Default margin multiplier: the largest Lipschitz constant the refinement is exact for.
+DEFAULT_SAFETY_FACTOR = 1.5
+
+_HALF_DIAGONAL = math.sqrt(3.0) / 2.0
+#: Refined cells handled per vectorised step when listing fine nodes (bounds temporary memory).
+_CELL_CHUNK = 1 << 16
+
+
+@dataclass
+class OctreeStats:
+    """What one grid evaluation cost.
+
+    evaluated_points: points passed to ``sdf_fn`` in all (each node at most once).
+    dense_points: ``(resolution + 1) ** 3``, what a dense grid evaluates.
+    per_level: one dict per level, coarse to fine, with
+        ``level_resolution`` (cells per axis), ``nodes`` (nodes per axis), ``evaluated`` (points
+        evaluated for this level), ``candidate_cells`` (cells tested for refinement),
+        ``refined_cells`` (cells subdivided for the next level; 0 at the finest), ``seconds``
+        (wall time of the level) and ``sdf_seconds`` (of that, time inside ``sdf_fn``).
+    """
+
+    evaluated_points: int
+    dense_points: int
+    per_level: list[dict] = field(default_factory=list)
+
+    @property
+    def fraction(self) -> float:
+        """evaluated_points / dense_points."""
+        return self.evaluated_points / self.dense_points
+
+    @property
+    def seconds(self) -> float:
+        """Total wall time over all levels."""
+        return float(sum(lv["seconds"] for lv in self.per_level))
+
+    @property
+    def bookkeeping_seconds(self) -> float:
+        """Wall time spent outside ``sdf_fn``."""
+        return float(sum(lv["seconds"] - lv["sdf_seconds"] for lv in self.per_level))
+
+
+def grid_nodes(resolution: int) -> int:
+    """Nodes per axis of a grid of ``resolution`` cells per axis: ``resolution + 1``.
+
+    This is the count that ``conventions.grid_axis`` / ``grid_spacing`` / ``grid_to_object`` take.
+    """
+    return int(resolution) + 1
+
+
+def level_resolutions(resolution: int, base_resolution: int = 32) -> list[int]:
+    """Cells per axis of each level, coarse to fine, ending with ``resolution``.
+
+    The coarsest is ``resolution / 2**k`` for the largest k keeping it an integer
+    >= ``base_resolution``; e.g. (256, 32) -> [32, 64, 128, 256], (96, 32) -> [48, 96],
+    (40, 32) -> [40] (dense).
+    """
+    resolution = int(resolution)
+    base_resolution = int(base_resolution)
+    if resolution < 1:
+        raise ValueError(f"resolution must be >= 1 cell, got {resolution}")
+    if base_resolution < 1:
+        raise ValueError(f"base_resolution must be >= 1 cell, got {base_resolution}")
+    levels = [resolution]
+    while levels[0] % 2 == 0 and levels[0] // 2 >= base_resolution:
+        levels.insert(0, levels[0] // 2)
+    return levels
+
+
+def refinement_margin(level_resolution: int, safety_factor: float = DEFAULT_SAFETY_FACTOR) -> float:
+    """Object-unit margin for cells of a grid with ``level_resolution`` cells per axis.
+
+    ``safety_factor * half the cell diagonal``; a cell is refined when min |sdf - level| over its
+    corners is at most this.
+    """
+    h = 2.0 * conventions.GRID_HALF_EXTENT / level_resolution
+    return safety_factor * _HALF_DIAGONAL * h
+
+
+class _Evaluator:
+    """Calls ``sdf_fn`` in batches on nodes of the final grid given by linear level indices."""
+
+    def __init__(self, sdf_fn: SdfFn, resolution: int, batch_points: int,
+                 progress: ProgressFn | None, levels: int):
+        self.sdf_fn = sdf_fn
+        self.axis = conventions.grid_axis(grid_nodes(resolution)).astype(np.float32)
+        self.batch_points = int(batch_points)
+        self.progress = progress
+        self.levels = levels
+        self.sdf_seconds = 0.0
+
+    def __call__(self, lin: np.ndarray | None, nodes: int, stride: int,
+                 level_index: int) -> np.ndarray:
+        """(M,) int64 linear indices into a (nodes,)*3 level grid -> (M,) float32 sdf values.
+
+        ``lin=None`` means every node in order (M = nodes**3, no index array is built).
+        Level node i is final node ``i * stride``.
+        """
+        total = nodes ** 3 if lin is None else int(lin.size)
+        out = np.empty(total, dtype=np.float32)
+        if total == 0 and self.progress is not None:
+            self.progress(level_index, self.levels, 0, 0)
+        for start in range(0, total, self.batch_points):
+            if lin is None:
+                chunk = np.arange(start, min(start + self.batch_points, total), dtype=np.int64)
+            else:
+                chunk = lin[start:start + self.batch_points]
+            ix, rem = np.divmod(chunk, nodes * nodes)
+            iy, iz = np.divmod(rem, nodes)
+            pts = np.empty((chunk.size, 3), dtype=np.float32)
+            pts[:, 0] = self.axis[ix * stride]
+            pts[:, 1] = self.axis[iy * stride]
+            pts[:, 2] = self.axis[iz * stride]
+            t0 = time.perf_counter()
+            values = self.sdf_fn(pts)
+            self.sdf_seconds += time.perf_counter() - t0
+            values = np.asarray(values, dtype=np.float32).reshape(-1)
+            if values.size != chunk.size:
+                raise ValueError(
+                    f"sdf_fn returned {values.size} values for {chunk.size} points")
+            out[start:start + chunk.size] = values
+            if self.progress is not None:
+                self.progress(level_index, self.levels, start + chunk.size, total)
+        return out
+
+
+def _check_args(resolution: int, batch_points: int) -> None:
+    if int(resolution) < 1:
+        raise ValueError(f"resolution must be >= 1 cell, got {resolution}")
+    if int(batch_points) < 1:
+        raise ValueError(f"batch_points must be >= 1, got {batch_points}")
+
+
+def _upsample(coarse: np.ndarray) -> np.ndarray:
+    """(n, n, n) float32 node grid -> (2n-1,)*3 grid, trilinear at the new nodes.
+
+    Midpoint averaging separably along z, then y, then x is exactly trilinear interpolation at
+    edge midpoints, face centres and cell centres (up to float32 rounding).
+    """
+    a = coarse
+    for axis in (2, 1, 0):
+        n = a.shape[axis]
+        shape = list(a.shape)
+        shape[axis] = 2 * n - 1
+        out = np.empty(shape, dtype=np.float32)
+        even = [slice(None)] * 3
+        odd = [slice(None)] * 3
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        even[axis], odd[axis] = slice(0, None, 2), slice(1, None, 2)
+        lo[axis], hi[axis] = slice(0, -1), slice(1, None)
+        out[tuple(even)] = a
+        v = out[tuple(odd)]
+        np.add(a[tuple(lo)], a[tuple(hi)], out=v)
+        v *= 0.5
+        a = out
+    return a
+
+
+def _offsets(nodes: int, steps: tuple[int, ...], skip_all_even: bool = False) -> np.ndarray:
+    """(K,) int64 linear offsets (a*nodes + b)*nodes + c in a (nodes,)*3 grid, a, b, c in steps."""
+    a, b, c = np.meshgrid(steps, steps, steps, indexing="ij")
+    keep = np.ones(a.shape, dtype=bool)
+    if skip_all_even:
+        keep = ~((a % 2 == 0) & (b % 2 == 0) & (c % 2 == 0))
+    return ((a * nodes + b) * nodes + c)[keep].astype(np.int64)
+
+
+def _corner_lin(cells_lin: np.ndarray, cells: int, scale: int) -> np.ndarray:
+    """Linear cell indices of a (cells,)*3 cell grid -> linear index of their lowest node.
+
+    The node grid has ``cells * scale + 1`` nodes per axis; cell (i, j, k) has its lowest corner at
+    node (scale i, scale j, scale k).
+    """
+    nodes = cells * scale + 1
+    i, rem = np.divmod(cells_lin, cells * cells)
+    j, k = np.divmod(rem, cells)
+    return ((i * scale) * nodes + j * scale) * nodes + k * scale
+
+
+def _children(cells_lin: np.ndarray, cells: int) -> np.ndarray:
+    """Linear indices of cells in a (cells,)*3 grid -> linear indices of their 8 children in the
+    (2 cells,)*3 grid."""
+    fine = 2 * cells
+    i, rem = np.divmod(cells_lin, cells * cells)
+    j, k = np.divmod(rem, cells)
+    first = ((2 * i) * fine + 2 * j) * fine + 2 * k
+    return (first[:, None] + _offsets(fine, (0, 1))[None, :]).reshape(-1)
+
+
+def evaluate_grid(
+    sdf_fn: SdfFn,
+    resolution: int = 256,
+    base_resolution: int = 32,
+    batch_points: int = 32768,
+    level: float = 0.0,
+    safety_factor: float = DEFAULT_SAFETY_FACTOR,
+    progress: ProgressFn | None = None,
+) -> tuple[np.ndarray, OctreeStats]:
+    """SDF on the reconstruction grid, evaluated coarse to fine where the surface can be.
+
+    sdf_fn: called with (N, 3) float32 C-contiguous object-frame points, N <= batch_points, never
+        the same point twice; returns (N,) (or (N, 1)) SDF values in object units, negative inside.
+    resolution: CELLS per axis of the final grid; the result has ``resolution + 1`` nodes per axis
+        at ``conventions.grid_axis(resolution + 1)``.
+    base_resolution: cells per axis of the dense coarsest grid (see :func:`level_resolutions`).
+    level: iso level that marching cubes will extract; refinement is on |sdf - level|.
+    safety_factor: margin multiplier, i.e. the largest Lipschitz constant of sdf_fn for which the
+        result matches :func:`evaluate_dense` in sign everywhere (see the module docstring).
+    progress: optional ``progress(level_index, levels, done, total)`` after each batch.
+
+    Returns (grid, stats): grid is (resolution+1,)*3 float32 indexed [ix, iy, iz], exact sdf_fn
+    values at evaluated nodes and trilinear interpolation of the coarser level elsewhere.
+    """
+    _check_args(resolution, batch_points)
+    if not safety_factor > 0:
+        raise ValueError(f"safety_factor must be > 0, got {safety_factor}")
+    levels = level_resolutions(resolution, base_resolution)
+    evaluator = _Evaluator(sdf_fn, resolution, batch_points, progress, len(levels))
+    level32 = np.float32(level)
+    stats = OctreeStats(evaluated_points=0, dense_points=grid_nodes(resolution) ** 3)
+
+    grid = np.empty((0, 0, 0), dtype=np.float32)
+    candidates: np.ndarray | None = None  # linear indices of the cells tested at this level
+    refined = np.empty(0, dtype=np.int64)  # linear indices of the cells subdivided
+    for li, cells in enumerate(levels):
+        t0 = time.perf_counter()
+        sdf0 = evaluator.sdf_seconds
+        nodes = cells + 1
+        stride = resolution // cells
+        if li == 0:
+            grid = evaluator(None, nodes, stride, li).reshape(nodes, nodes, nodes)
+            evaluated = nodes ** 3
+            n_candidates = cells ** 3
+            candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
+        else:
+            # Nodes of the children of refined cells, less the coarse nodes (exact, reused).
+            need = np.zeros(nodes ** 3, dtype=bool)
+            new_nodes = _offsets(nodes, (0, 1, 2), skip_all_even=True)
+            for start in range(0, refined.size, _CELL_CHUNK):
+                first = _corner_lin(refined[start:start + _CELL_CHUNK], cells // 2, 2)
+                need[(first[:, None] + new_nodes[None, :]).reshape(-1)] = True
+            lin = np.flatnonzero(need)
+            del need
+            grid = _upsample(grid)
+            grid.reshape(-1)[lin] = evaluator(lin, nodes, stride, li)
+            evaluated = int(lin.size)
+            del lin
+            n_candidates = 8 * int(refined.size)
+            # The finest level tests nothing; only the count is reported.
+            candidates = _children(refined, cells // 2) if li + 1 < len(levels) else None
+
+        refined = np.empty(0, dtype=np.int64)
+        if candidates is not None and candidates.size:
+            # (8, K) corner values of the candidate cells, all exact.  With lo/hi the min/max of
+            # sdf - level over the corners, min |sdf - level| <= margin or a sign change is
+            # exactly lo <= margin and hi >= -margin.
+            corners = grid.reshape(-1)[
+                _offsets(nodes, (0, 1))[:, None] + _corner_lin(candidates, cells, 1)[None, :]]
+            margin = np.float32(refinement_margin(cells, safety_factor) * (1.0 + 1e-6))
+            lo = corners.min(axis=0) - level32
+            hi = corners.max(axis=0) - level32
+            del corners
+            refined = candidates[(lo <= margin) & (hi >= -margin)]
+
+        stats.evaluated_points += evaluated
+        stats.per_level.append({
+            "level_resolution": cells,
+            "nodes": nodes,
+            "evaluated": evaluated,
+            "candidate_cells": n_candidates,
+            "refined_cells": int(refined.size),
+            "seconds": time.perf_counter() - t0,
+            "sdf_seconds": evaluator.sdf_seconds - sdf0,
+        })
+    return grid, stats
+
+
+def evaluate_dense(
+    sdf_fn: SdfFn,
+    resolution: int = 256,
+    batch_points: int = 32768,
+    progress: ProgressFn | None = None,
+) -> tuple[np.ndarray, OctreeStats]:
+    """The reference: sdf_fn at every node of the grid of :func:`evaluate_grid`.
+
+    Same arguments and layout: ``resolution`` cells -> (resolution+1,)*3 float32 indexed
+    [ix, iy, iz] at ``conventions.grid_axis(resolution + 1)``; sdf_fn gets (N, 3) float32
+    object-frame batches with N <= batch_points.
+    """
+    _check_args(resolution, batch_points)
+    t0 = time.perf_counter()
+    nodes = grid_nodes(resolution)
+    evaluator = _Evaluator(sdf_fn, resolution, batch_points, progress, 1)
+    grid = evaluator(None, nodes, 1, 0).reshape(nodes, nodes, nodes)
+    stats = OctreeStats(evaluated_points=nodes ** 3, dense_points=nodes ** 3)
+    stats.per_level.append({
+        "level_resolution": int(resolution),
+        "nodes": nodes,
+        "evaluated": nodes ** 3,
+        "candidate_cells": int(resolution) ** 3,
+        "refined_cells": 0,
+        "seconds": time.perf_counter() - t0,
+        "sdf_seconds": evaluator.sdf_seconds,
+    })
+    return grid, stats

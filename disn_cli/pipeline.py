@@ -1,0 +1,195 @@
+"""One reconstruction, stage by stage: image -> model input -> camera -> features -> octree SDF
+grid -> marching cubes -> cleanup -> colours.  The CLI commands are thin wrappers around this.
+
+Each stage is one call with documented shapes and frames; ``Result.seconds`` records the wall
+time of each (load, preprocess, pose, encoder, octree, marching_cubes, cleanup, colors).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from disn_cli import camera, image, mesh, octree
+from disn_cli import conventions as cv
+from disn_cli.errors import InputError, UsageError
+from disn_cli.runtime import ImageFeatures, Model
+
+DEFAULT_FOREGROUND_RATIO = 0.8
+
+
+@dataclass
+class Options:
+    """Reconstruction options (the CLI flags map 1:1 onto these)."""
+
+    resolution: int = 256  # cells per axis of the final grid
+    base_resolution: int = 32
+    batch_points: int = 32768
+    level: float = 0.0  # iso value in object units
+    safety_factor: float = octree.DEFAULT_SAFETY_FACTOR
+    dense: bool = False
+    foreground_ratio: float | None = DEFAULT_FOREGROUND_RATIO  # None: keep the input's framing
+    mask_path: Path | None = None
+    camera_path: Path | None = None
+    color: bool = True
+    min_component_ratio: float = 0.0  # drop parts smaller than this x the largest (0: keep all)
+    faces: int | None = None
+    scale: float = 1.0
+
+    def validate(self) -> None:
+        if self.resolution < 8 or self.resolution > 1024:
+            raise UsageError(f"--resolution {self.resolution}: must be between 8 and 1024")
+        if self.base_resolution < 4 or self.base_resolution > self.resolution:
+            raise UsageError(f"--base-resolution {self.base_resolution}: must be between 4 and --resolution")
+        if self.batch_points < 256:
+            raise UsageError(f"--batch-points {self.batch_points}: must be at least 256")
+        if self.foreground_ratio is not None and not 0.1 <= self.foreground_ratio <= 1.0:
+            raise UsageError(f"--foreground-ratio {self.foreground_ratio}: must be in [0.1, 1]")
+        if not -0.5 < self.level < 0.5:
+            raise UsageError(f"--level {self.level}: must be in (-0.5, 0.5) object units")
+        if self.faces is not None and self.faces < 4:
+            raise UsageError(f"--faces {self.faces}: must be at least 4")
+        if not self.scale > 0:
+            raise UsageError(f"--scale {self.scale}: must be positive")
+        if not 0 <= self.min_component_ratio <= 1:
+            raise UsageError(f"--min-part-ratio {self.min_component_ratio}: must be in [0, 1]")
+
+
+@dataclass
+class Prepared:
+    """An input made ready for the networks."""
+
+    name: str
+    model_rgb: np.ndarray  # (S, S, 3) float32 [0, 1], on the training background
+    model_mask: np.ndarray  # (S, S) float32
+    framing: image.Framing
+
+
+@dataclass
+class Result:
+    name: str
+    mesh: mesh.Mesh
+    K: np.ndarray  # (3, 3) model-image intrinsics
+    RT: np.ndarray  # (3, 4) object frame -> camera
+    camera_source: str  # "estimated" | "file"
+    evaluations: int
+    dense_evaluations: int
+    seconds: dict = field(default_factory=dict)
+    prepared: Prepared | None = None
+
+    def camera_json(self) -> dict:
+        params = camera.look_at_params(self.RT, cv.VIEW_SCALE)
+        return {"K": self.K.tolist(), "RT": self.RT.tolist(), "source": self.camera_source,
+                "azimuth_deg": params["azimuth_deg"], "elevation_deg": params["elevation_deg"],
+                "distance_ratio": params["distance_ratio"],
+                "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT}
+
+
+def prepare(source, name: str, options: Options, size_px: int) -> Prepared:
+    """Load, find the object, crop/recentre/resize onto the training background."""
+    loaded = image.load_image(source, name=name)
+    mask = None
+    if options.mask_path is not None:
+        mask = image.load_mask(options.mask_path, loaded.shape)
+    mask = image.foreground_mask(loaded, mask)
+    ratio = None if options.camera_path is not None else options.foreground_ratio
+    rgb, model_mask, framing = image.prepare_model_input(loaded, mask, ratio, size_px)
+    return Prepared(name, rgb, model_mask, framing)
+
+
+def read_camera_file(path: Path, framing: image.Framing, size_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """A known camera: JSON {"K": 3x3, "RT": 3x4} for the ORIGINAL image's pixels and this
+    project's object frame, or a 3D-R2N2 metadata row "azimuth elevation inplane ratio [...]"
+    (for a view of a normalised object, conventions.VIEW_SCALE).  Returns (K, RT) for the model
+    image (the framing's pad/resize applied to K)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read camera file ({exc.__class__.__name__})") from None
+    try:
+        if text.startswith("{"):
+            data = json.loads(text)
+            K = np.asarray(data["K"], dtype=np.float64).reshape(3, 3)
+            RT = np.asarray(data["RT"], dtype=np.float64).reshape(3, 4)
+        else:
+            row = [float(x) for x in text.splitlines()[0].split()[:4]]
+            if len(row) < 4:
+                raise ValueError
+            h, w = framing.source_shape
+            K, RT = camera.from_r2n2(*row, image_size=max(h, w), object_scale=cv.VIEW_SCALE)
+            # from_r2n2 centres the principal point on a square image of the longer side;
+            # move it to this image's centre
+            K[0, 2], K[1, 2] = w / 2.0, h / 2.0
+    except (ValueError, KeyError, TypeError):
+        raise InputError(f"{path}: not a camera file (expected JSON with K 3x3 and RT 3x4, "
+                         "or a 3D-R2N2 row 'azimuth elevation inplane ratio')") from None
+    if not (np.isfinite(K).all() and np.isfinite(RT).all()):
+        raise InputError(f"{path}: camera has non-finite values")
+    # original pixel = model pixel * scale + offset  =>  model = (original - offset) / scale
+    to_model = np.array([[1 / framing.scale, 0, -framing.offset_px[0] / framing.scale],
+                         [0, 1 / framing.scale, -framing.offset_px[1] / framing.scale],
+                         [0, 0, 1]])
+    return to_model @ K, RT
+
+
+def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
+                         progress=None, features: ImageFeatures | None = None,
+                         RT: np.ndarray | None = None) -> Result:
+    """Camera, features, octree SDF grid and mesh for a prepared input."""
+    seconds = {}
+    t = time.perf_counter()
+    source = "estimated"
+    if RT is not None:
+        K = model.K
+        source = "given"
+    elif options.camera_path is not None:
+        K, RT = read_camera_file(options.camera_path, prepared.framing, model.image_size_px)
+        source = "file"
+    else:
+        K = model.K
+        RT = model.estimate_camera(prepared.model_rgb)
+    seconds["pose"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if features is None:
+        features = model.encode(prepared.model_rgb)
+    seconds["encoder"] = time.perf_counter() - t
+    t = time.perf_counter()
+    sdf_fn = model.sdf_function(K, RT, features)
+    if options.dense:
+        grid, stats = octree.evaluate_dense(sdf_fn, options.resolution, options.batch_points)
+    else:
+        grid, stats = octree.evaluate_grid(
+            sdf_fn, options.resolution, options.base_resolution, options.batch_points,
+            level=options.level, safety_factor=options.safety_factor, progress=progress)
+    seconds["octree"] = time.perf_counter() - t
+    t = time.perf_counter()
+    surface = mesh.extract_surface(grid, options.level)
+    seconds["marching_cubes"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if options.min_component_ratio > 0:
+        surface = mesh.remove_small_components(surface, options.min_component_ratio)
+    if options.faces is not None and surface.n_faces > options.faces:
+        surface = mesh.simplify(surface, options.faces)
+    seconds["cleanup"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if options.color:
+        surface = mesh.color_from_image(surface, prepared.model_rgb, K, RT)
+    if options.scale != 1.0:
+        surface = mesh.scaled(surface, options.scale)
+    seconds["colors"] = time.perf_counter() - t
+    return Result(prepared.name, surface, K, RT, source, stats.evaluated_points,
+                  stats.dense_points, seconds, prepared)
+
+
+def reconstruct(model: Model, source, name: str, options: Options, progress=None) -> Result:
+    """Image file/bytes -> Result (mesh in the object frame, camera, counts, stage timings)."""
+    t = time.perf_counter()
+    prepared = prepare(source, name, options, model.image_size_px)
+    load_s = time.perf_counter() - t
+    result = reconstruct_prepared(model, prepared, options, progress)
+    result.seconds = {"load_preprocess": load_s, **result.seconds}
+    return result

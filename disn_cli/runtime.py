@@ -1,0 +1,150 @@
+"""ONNX model sessions: manifest, integrity and conventions checks, providers and threads.
+
+A model directory holds pose.onnx, sdf_image.onnx, sdf_points.onnx and manifest.json (written by
+``export/onnx_export.py``).  :class:`Model` verifies every file against the manifest's sha256,
+refuses incompatible conventions, and creates each onnxruntime session once; the CLI reuses one
+Model for every image of a run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from disn_cli import conventions as cv
+from disn_cli.errors import ModelError, UsageError
+
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "weights"
+MODEL_FILES = ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")
+PROVIDERS = {
+    "cpu": "CPUExecutionProvider",
+    "cuda": "CUDAExecutionProvider",
+    "coreml": "CoreMLExecutionProvider",
+    "dml": "DmlExecutionProvider",
+}
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_manifest(directory: Path) -> dict:
+    """The manifest of a model directory, with every listed file checked (size, sha256)."""
+    path = directory / "manifest.json"
+    if not directory.is_dir():
+        raise ModelError(f"{directory}: model directory not found; pass --model DIR with exported models")
+    if not path.is_file():
+        raise ModelError(f"{path}: manifest missing; re-export the model with python -m export.onnx_export")
+    try:
+        manifest = json.loads(path.read_text())
+        files = manifest["files"]
+    except (ValueError, KeyError, TypeError):
+        raise ModelError(f"{path}: manifest is not valid JSON with a 'files' table; re-export the model") from None
+    if str(manifest.get("conventions_version")) != cv.CONVENTIONS_VERSION:
+        raise ModelError(
+            f"{path}: model uses conventions version {manifest.get('conventions_version')!r}, "
+            f"this disn needs {cv.CONVENTIONS_VERSION!r}; re-export it with this version"
+        )
+    for name in MODEL_FILES:
+        f = directory / name
+        if name not in files:
+            raise ModelError(f"{path}: manifest does not list {name}; re-export the model")
+        if not f.is_file():
+            raise ModelError(f"{f}: model file missing; reinstall disn or re-export the model")
+        if f.stat().st_size != files[name]["bytes"] or sha256_file(f) != files[name]["sha256"]:
+            raise ModelError(f"{f}: checksum does not match the manifest (corrupt or altered file); "
+                             "reinstall disn or re-export the model")
+    return manifest
+
+
+def available_providers() -> list[str]:
+    import onnxruntime as ort
+
+    return ort.get_available_providers()
+
+
+@dataclass
+class ImageFeatures:
+    """The SDF image part's outputs for one image: global_term (1, 1, H), maps [(1, H, h, w)]."""
+
+    arrays: list[np.ndarray]
+
+    def lerp(self, other: ImageFeatures, t: float) -> ImageFeatures:
+        """Linear interpolation of features (exact for the projected form: projection is linear)."""
+        return ImageFeatures([(1 - t) * a + t * b for a, b in zip(self.arrays, other.arrays)])
+
+
+class Model:
+    """The three ONNX sessions of a model directory, created once and reused."""
+
+    def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu"):
+        import onnxruntime as ort
+
+        self.directory = Path(directory) if directory else DEFAULT_MODEL_DIR
+        self.manifest = read_manifest(self.directory)
+        name = PROVIDERS.get(provider.lower())
+        if name is None:
+            raise UsageError(f"--provider {provider!r}: unknown; choose from {', '.join(PROVIDERS)}")
+        if name not in ort.get_available_providers():
+            raise UsageError(f"--provider {provider}: not available in this onnxruntime "
+                             f"(available: {', '.join(ort.get_available_providers())})")
+        providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
+        options = ort.SessionOptions()
+        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        if threads:
+            options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        options.log_severity_level = 3
+        self.sessions = {}
+        for file in MODEL_FILES:
+            try:
+                self.sessions[file] = ort.InferenceSession(str(self.directory / file), options, providers=providers)
+            except Exception as exc:  # onnxruntime raises its own exception types
+                raise ModelError(f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); "
+                                 "re-export the model") from None
+        meta = self.sessions["sdf_points.onnx"].get_modelmeta().custom_metadata_map
+        if meta.get("conventions_version") != cv.CONVENTIONS_VERSION:
+            raise ModelError(f"{self.directory / 'sdf_points.onnx'}: conventions metadata "
+                             f"{meta.get('conventions_version')!r} != {cv.CONVENTIONS_VERSION!r}; re-export it")
+        self.metadata = meta
+        self.image_size_px = int(meta.get("image_size_px", cv.IMAGE_SIZE_PX))
+        self.K = np.asarray(json.loads(meta["intrinsics"]), dtype=np.float64)
+        self.variant = meta.get("variant", "two-stream")
+        self.multiview = self.manifest.get("multiview", False)
+        self._point_inputs = [i.name for i in self.sessions["sdf_points.onnx"].get_inputs()]
+
+    @staticmethod
+    def _nchw(image: np.ndarray) -> np.ndarray:
+        """(S, S, 3) float [0, 1] -> (1, 3, S, S) float32."""
+        return np.ascontiguousarray(image.transpose(2, 0, 1)[None], dtype=np.float32)
+
+    def estimate_camera(self, image: np.ndarray) -> np.ndarray:
+        """(S, S, 3) model-input image -> RT (3, 4) float64 (object frame -> camera)."""
+        RT = self.sessions["pose.onnx"].run(None, {"image": self._nchw(image)})[0][0]
+        return RT.astype(np.float64)
+
+    def encode(self, image: np.ndarray) -> ImageFeatures:
+        """(S, S, 3) model-input image -> the SDF image part's outputs."""
+        return ImageFeatures(self.sessions["sdf_image.onnx"].run(None, {"image": self._nchw(image)}))
+
+    def sdf(self, points: np.ndarray, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> np.ndarray:
+        """(N, 3) object-frame points -> (N,) float32 metric SDF (negative inside)."""
+        feeds = dict(zip(self._point_inputs, [
+            np.ascontiguousarray(points, dtype=np.float32),
+            np.asarray(K, dtype=np.float32)[None],
+            np.asarray(RT, dtype=np.float32)[None],
+            *features.arrays,
+        ]))
+        return self.sessions["sdf_points.onnx"].run(None, feeds)[0]
+
+    def sdf_function(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures):
+        """A callable points (N, 3) -> (N,) SDF with the camera and features bound (for the octree)."""
+        return lambda points: self.sdf(points, K, RT, features)

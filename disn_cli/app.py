@@ -83,6 +83,9 @@ class Job:
     relative: str  # for the summary
 
 
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff", ".gif")
+
+
 def _expand_inputs(inputs: list[str]) -> tuple[list[tuple[object, str, str]], bool]:
     """Inputs -> [(source, display name, relative output stem)], folder_mode_hint.
 
@@ -107,7 +110,9 @@ def _expand_inputs(inputs: list[str]) -> tuple[list[tuple[object, str, str]], bo
                 dirs.sort()
                 for f in sorted(files):
                     p = Path(root) / f
-                    if p.is_file() and is_image_file(p):
+                    # by content; a file named like an image that is not one is kept so that
+                    # its failure is reported instead of silently skipped
+                    if p.is_file() and (is_image_file(p) or p.suffix.lower() in _IMAGE_SUFFIXES):
                         found.append(p)
             if not found:
                 raise InputError(f"{path}: folder holds no image files")
@@ -204,6 +209,13 @@ def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], previe
         raise OutputError(f"{job.output}: already exists; pass --force to overwrite (or --skip-existing)")
     result = pipeline.reconstruct(model, job.source, job.name, options, progress_cb)
     t = time.perf_counter()
+    if job.output is not None:  # before any side file, so that a bad output path writes nothing
+        try:
+            job.output.parent.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise OutputError(f"{job.output}: {job.output.parent} is not a folder") from None
+        except OSError as exc:
+            raise mesh_mod._output_error(job.output, exc) from None
     if save_input is not None:
         from disn_cli.image import save_image
 
@@ -216,7 +228,6 @@ def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], previe
         t = time.perf_counter()
     written = 0
     if job.output is not None:
-        job.output.parent.mkdir(parents=True, exist_ok=True)
         written = mesh_mod.write_mesh_atomic(result.mesh, job.output, fmt, force=force)
     else:
         data = mesh_mod.mesh_bytes(result.mesh, fmt)
@@ -234,9 +245,9 @@ def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], previe
     }
 
 
-def _process_in_worker(job, fmt, force):
+def _process_in_worker(job, fmt, force, save_input=None, preview=None):
     try:
-        return _process(job, fmt, force, None, None)
+        return _process(job, fmt, force, save_input, preview)
     except DisnError as exc:
         return {"input": job.name, "output": str(job.output), "status": "failed",
                 "error": str(exc), "exit_code": exc.exit_code}
@@ -252,7 +263,8 @@ def reconstruct(
     force: bool = typer.Option(False, "--force", help="Overwrite existing outputs."),
     skip_existing: bool = typer.Option(False, "--skip-existing", help="In folder runs, skip inputs whose output exists."),
     resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
-    base_resolution: int = typer.Option(32, help="Cells per axis of the coarsest octree level."),
+    base_resolution: Optional[int] = typer.Option(
+        None, help="Cells per axis of the coarsest octree level (default: 32, at most --resolution)."),
     batch_points: int = typer.Option(32768, help="Points per SDF network call."),
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),
@@ -310,6 +322,9 @@ def reconstruct(
             sys.stdout.flush()
 
     def fail(job, exc):
+        nonlocal exit_code
+        if not folder_mode:
+            exit_code = exc.exit_code
         failed.append((job, str(exc)))
         _error_line(str(exc))
         emit({"input": job.name, "output": str(job.output) if job.output else "-",
@@ -342,7 +357,9 @@ def reconstruct(
 
             with ProcessPoolExecutor(jobs, initializer=_worker_init,
                                      initargs=(model_dir, model_threads(threads, jobs), provider, options.__dict__)) as pool:
-                futures = [pool.submit(_process_in_worker, job, fmt, force) for job in todo]
+                futures = [pool.submit(_process_in_worker, job, fmt, force,
+                                       side_path(save_input, job, "_input"),
+                                       side_path(preview, job, "_preview")) for job in todo]
                 for job, fut in zip(todo, futures):
                     rec = fut.result()
                     if rec["status"] == "failed":
@@ -374,8 +391,6 @@ def reconstruct(
 
                             traceback.print_exc()
                         fail(job, exc)
-                        if not folder_mode:
-                            exit_code = exc.exit_code
                     finally:
                         if progress:
                             progress.remove_task(task)
@@ -503,7 +518,11 @@ def interpolate(
     pb = prepare(image_b, str(image_b), options, model.image_size_px)
     fa, fb = model.encode(pa.model_rgb), model.encode(pb.model_rgb)
     RT = model.estimate_camera(pa.model_rgb)
-    output.mkdir(parents=True, exist_ok=True)
+    try:
+        output.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise OutputError(f"{output}: cannot create the output folder ({why})") from None
     console = _stderr_console(quiet)
     for i in range(steps):
         t = i / (steps - 1)
@@ -542,7 +561,9 @@ def run(argv: list[str]) -> int:
         code = app(args=argv, prog_name="disn", standalone_mode=False)
     except DisnError as exc:
         if debug:
-            raise
+            import traceback
+
+            traceback.print_exc()
         _error_line(str(exc))
         return exc.exit_code
     except typer.Exit as exc:

@@ -86,7 +86,7 @@ def unproject(pixels: np.ndarray, depth: np.ndarray, K: np.ndarray, RT: np.ndarr
     pixels = np.asarray(pixels, dtype=np.float64)
     rays = np.concatenate([pixels, np.ones((len(pixels), 1))], axis=1) @ np.linalg.inv(K).T
     cam = rays * np.asarray(depth, dtype=np.float64)[:, None]
-    return (cam - RT[:, 3]) @ RT[:, :3]
+    return (cam - RT[:, 3]) @ np.linalg.inv(RT[:, :3]).T  # RT[:, :3] = s R need not be orthonormal
 
 
 def look_at_params(RT: np.ndarray, object_scale: float = 1.0) -> dict:

@@ -27,7 +27,7 @@ class Options:
     """Reconstruction options (the CLI flags map 1:1 onto these)."""
 
     resolution: int = 256  # cells per axis of the final grid
-    base_resolution: int = 32
+    base_resolution: int | None = None  # None: min(32, resolution)
     batch_points: int = 32768
     level: float = 0.0  # iso value in object units
     safety_factor: float = octree.DEFAULT_SAFETY_FACTOR
@@ -39,6 +39,10 @@ class Options:
     min_component_ratio: float = 0.0  # drop parts smaller than this x the largest (0: keep all)
     faces: int | None = None
     scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.base_resolution is None:
+            self.base_resolution = min(32, self.resolution)
 
     def validate(self) -> None:
         if self.resolution < 8 or self.resolution > 1024:

@@ -63,7 +63,17 @@ class SDFPointPart(nn.Module):
 
 
 def _export(module, args, path: Path, input_names, output_names, dynamic_axes) -> None:
+    import warnings
+
     module.eval()
+    with warnings.catch_warnings():
+        # the traced shape checks are static for a given model; the legacy exporter is the one
+        # that handles dynamic point counts with GridSample simply
+        warnings.simplefilter("ignore")
+        _export_quiet(module, args, path, input_names, output_names, dynamic_axes)
+
+
+def _export_quiet(module, args, path, input_names, output_names, dynamic_axes) -> None:
     torch.onnx.export(module, args, str(path), input_names=input_names, output_names=output_names,
                       dynamic_axes=dynamic_axes, opset_version=OPSET, dynamo=False)
 

@@ -85,7 +85,7 @@ def view_camera(params: dict, size_px: int) -> tuple[np.ndarray, np.ndarray]:
     return camera.from_r2n2(
         params["azimuth_deg"], params["elevation_deg"], params["inplane_deg"],
         params["distance_ratio"], image_size=size_px, shift=np.asarray(params["shift"]),
-        object_scale=cv.VIEW_SCALE,
+        object_scale=params.get("object_scale", cv.VIEW_SCALE),
     )
 
 
@@ -179,6 +179,8 @@ def write_index(root: Path, meta: dict) -> dict:
     splits = {name: [] for name in SPLIT_FRACTIONS}
     for views_file in sorted(root.glob("*/*/views.json")):
         shape_dir = views_file.parent
+        if shape_dir.name.startswith("."):  # a temp folder of a killed run
+            continue
         seed = int(shape_dir.name.rsplit("_", 1)[1])
         splits[split_of(seed)].append(f"{shape_dir.parent.name}/{shape_dir.name}")
     (root / "splits.json").write_text(json.dumps(splits, indent=1))

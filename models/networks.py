@@ -54,6 +54,7 @@ class SDFConfig:
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
     point_widths: tuple[int, ...] = (64, 256, 512)  # per-stream point MLP 3 -> 64 -> 256 -> 512
     decoder_widths: tuple[int, ...] = (512, 256)  # [point | feature] -> 512 -> 256 -> 1
+    image_size_px: int = cv.IMAGE_SIZE_PX  # side of the image the cameras' pixels refer to
 
     VARIANTS = ("two-stream", "one-stream", "global", "binary")
 
@@ -281,11 +282,9 @@ class SDFNet(nn.Module):
             out = self.local_stream.fast(points, global_term + local_term)
         return out.squeeze(-1) if out.shape[-1] == 1 else out
 
-    @staticmethod
-    def _image_size(K):
-        # principal point is at the image centre (conventions): size = 2 cx; a python float
-        # keeps the traced graph free of data-dependent shapes
-        return None if K is None else K[:, 0, 2][:, None, None] * 2.0
+    def _image_size(self, K):
+        # pixels refer to the model-input image (a constant of the model), whatever K is
+        return float(self.config.image_size_px)
 
     def forward(self, images, K, RT, points, fast: bool = True):
         if fast:

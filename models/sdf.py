@@ -64,17 +64,31 @@ def sample_bands(
 
     Returns points (N, 3) float32 and sdf (N,) float32, N = points_per_shape * (1 + UNIFORM_FRACTION);
     the first ``points_per_shape`` are the four bands (25 % each, drawn with replacement when a
-    band is short of candidates), the rest uniform in the reconstruction cube.
+    band is short of candidates; an empty band, e.g. the deep inside band of a thin-walled
+    object, passes its share to the other bands on its side), the rest uniform in the cube.
     """
     per_band = points_per_shape // len(SDF_BANDS)
     candidates = _near_surface_candidates(mesh, points_per_shape * 3, rng)
     sdf = signed_distance(mesh, candidates, method)
-    chosen_points, chosen_sdf = [], []
-    for low, high in SDF_BANDS:
-        idx = np.flatnonzero((sdf >= low) & (sdf < high))
+    members = [np.flatnonzero((sdf >= low) & (sdf < high)) for low, high in SDF_BANDS]
+    # thin objects have no point deeper than their half thickness: a band with no candidates
+    # gives its quota to the bands on the same side of the surface (else to all the others)
+    quota = np.full(len(SDF_BANDS), per_band)
+    for i, idx in enumerate(members):
         if len(idx) == 0:
-            raise ValueError(f"no samples in SDF band [{low}, {high})")
-        pick = rng.choice(idx, per_band, replace=len(idx) < per_band)
+            same_side = [j for j in range(len(SDF_BANDS)) if j != i and len(members[j])
+                         and (SDF_BANDS[j][0] < 0) == (SDF_BANDS[i][0] < 0)]
+            receivers = same_side or [j for j in range(len(SDF_BANDS)) if len(members[j])]
+            if not receivers:
+                raise ValueError("no SDF samples near the surface (degenerate mesh?)")
+            quota[i] = 0
+            for k, j in enumerate(receivers):
+                quota[j] += per_band // len(receivers) + (k < per_band % len(receivers))
+    chosen_points, chosen_sdf = [], []
+    for idx, count in zip(members, quota):
+        if count == 0:
+            continue
+        pick = rng.choice(idx, count, replace=len(idx) < count)
         chosen_points.append(candidates[pick])
         chosen_sdf.append(sdf[pick])
     uniform = rng.uniform(-cv.GRID_HALF_EXTENT, cv.GRID_HALF_EXTENT, (int(points_per_shape * UNIFORM_FRACTION), 3))

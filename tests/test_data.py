@@ -1,0 +1,141 @@
+"""The data pipeline: generated layout, camera/renderer/conventions agreement, exact SDFs,
+splits, atomic and resumable generation."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+from disn_cli import camera
+from models import sdf
+from models.data import generate, split_of, view_camera
+from tests.fixtures_data import TINY_CATEGORIES, tiny_dataset  # noqa: F401
+
+
+def _silhouette(mesh, K, RT, size, supersample=4):
+    """Independent rasteriser: every projected triangle scan-filled (skimage.draw.polygon fills
+    the pixels whose centres lie inside) at ``supersample`` x, averaged to coverage per pixel."""
+    from skimage.draw import polygon
+
+    n = size * supersample
+    # skimage indexes pixel centres at integers; ours are at +0.5
+    uv = camera.project(np.asarray(mesh.vertices), K, RT) * supersample - 0.5
+    img = np.zeros((n, n), np.float32)
+    for tri in uv[np.asarray(mesh.faces)]:
+        rr, cc = polygon(tri[:, 1], tri[:, 0], shape=(n, n))
+        img[rr, cc] = 1.0
+    return img.reshape(size, supersample, size, supersample).mean(axis=(1, 3))
+
+
+def test_layout_and_splits(tiny_dataset):  # noqa: F811
+    meta = json.loads((tiny_dataset / "dataset.json").read_text())
+    assert meta["counts"] == {"train": 16, "val": 2, "test": 2}
+    splits = json.loads((tiny_dataset / "splits.json").read_text())
+    all_ids = splits["train"] + splits["val"] + splits["test"]
+    assert len(all_ids) == len(set(all_ids)) == 20
+    for sid in splits["test"]:
+        assert split_of(int(sid.rsplit("_", 1)[1])) == "test"
+    shape = tiny_dataset / splits["train"][0]
+    for f in ("mesh.ply", "samples.npz", "eval.npz", "views.json", "views/00.png",
+              "views/00_depth.png", "views/00_normal.png", "views/00_albedo.png"):
+        assert (shape / f).is_file(), f
+    assert not list(tiny_dataset.glob("*/.*tmp*"))
+    assert {p.name for p in tiny_dataset.iterdir() if p.is_dir()} == set(TINY_CATEGORIES)
+
+
+def test_rendered_alpha_matches_projected_silhouette(tiny_dataset):  # noqa: F811
+    """Renderer, stored camera and conventions agree.
+
+    At the stored 137 px, thin legs are 1-3 px wide and the renderer's 2x2 samples per pixel
+    limit any comparison, so the stored alpha is held to a soft IoU >= 0.93 (and one pixel of
+    misalignment must score worse); the same renderer and stored camera at 4x the resolution
+    (K scaled) must reach a hard IoU >= 0.98 with the independently rasterised silhouette.
+    """
+    from models.render import Renderer
+
+    for shape in sorted(tiny_dataset.glob("*/*/views.json"))[:6]:
+        mesh = trimesh.load(shape.parent / "mesh.ply", process=False)
+        renderer = Renderer(mesh)
+        for record in json.loads(shape.read_text())["views"]:
+            K, RT, size = np.array(record["K"]), np.array(record["RT"]), record["image_size"]
+            assert np.allclose(RT, view_camera(record, size)[1])
+            alpha = np.asarray(Image.open(shape.parent / record["files"]["rgba"]))[..., 3] / 255.0
+            sil = _silhouette(mesh, K, RT, size)
+            soft = np.minimum(alpha, sil).sum() / np.maximum(alpha, sil).sum()
+            assert soft >= 0.93, (shape, soft)
+            shifted = np.roll(sil, 1, axis=1)
+            assert np.minimum(alpha, shifted).sum() / np.maximum(alpha, shifted).sum() < soft
+            K4 = K.copy()
+            K4[:2] *= 4
+            big = renderer.render(K4, RT, size * 4)["rgba"][..., 3] > 102  # >= 2 of 4 samples
+            big_sil = _silhouette(mesh, K4, RT, size * 4, supersample=2) > 0.4  # same as alpha > 127
+            iou = (big & big_sil).sum() / (big | big_sil).sum()
+            assert iou >= 0.98, (shape, iou)
+            border = np.concatenate([alpha[0], alpha[-1], alpha[:, 0], alpha[:, -1]]) > 0
+            assert not border.any(), "object touches the border"
+
+
+def test_depth_unprojects_onto_the_surface(tiny_dataset):  # noqa: F811
+    shape = sorted(tiny_dataset.glob("*/*/views.json"))[0].parent
+    record = json.loads((shape / "views.json").read_text())["views"][0]
+    K, RT = np.array(record["K"]), np.array(record["RT"])
+    depth = np.asarray(Image.open(shape / record["files"]["depth"]), dtype=np.float64) / 10000.0
+    v, u = np.nonzero(depth)
+    pts = camera.unproject(np.stack([u + 0.5, v + 0.5], 1), depth[v, u], K, RT)
+    mesh = trimesh.load(shape / "mesh.ply", process=False)
+    d = np.abs(sdf.signed_distance(mesh, pts))
+    assert np.median(d) < 0.01
+
+
+def test_sdf_matches_independent_reference(tiny_dataset):  # noqa: F811
+    """libigl pseudonormal SDF vs point-cloud-utils' winding-number SDF (another library,
+    another sign method): MAE in the near band <= 1e-3 and every sign equal."""
+    for shape in sorted(tiny_dataset.glob("*/*/samples.npz"))[:4]:
+        mesh = trimesh.load(shape.parent / "mesh.ply", process=False)
+        assert mesh.is_watertight
+        data = np.load(shape)
+        pts, values = data["points"][::8], data["sdf"][::8]
+        ref = sdf.signed_distance(mesh, pts, method="soup")
+        near = np.abs(ref) < 0.1
+        assert np.abs(values[near] - ref[near]).mean() <= 1e-3
+        assert (np.sign(values) == np.sign(ref)).all()
+
+
+def test_sdf_on_a_box_is_analytic():
+    box = trimesh.creation.box((1.0, 0.6, 0.4))
+    rng = np.random.default_rng(0)
+    p = rng.uniform(-0.8, 0.8, (5000, 3))
+    q = np.abs(p) - np.array([0.5, 0.3, 0.2])
+    exact = np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(1), 0)
+    assert np.allclose(sdf.signed_distance(box, p), exact, atol=1e-6)
+
+
+def test_sample_bands_are_stratified():
+    mesh = trimesh.creation.icosphere(4, radius=0.8)
+    pts, values = sdf.sample_bands(mesh, np.random.default_rng(0), points_per_shape=4096)
+    bands = values[:4096]
+    for low, high in sdf.SDF_BANDS:
+        frac = ((bands >= low) & (bands < high)).mean()
+        assert frac == pytest.approx(0.25, abs=1e-3)
+    assert len(values) == 4096 + 512
+    g_pts, g_vals = sdf.sample_gaussian(mesh, np.random.default_rng(0))
+    assert g_pts.shape == (2048, 3) and np.abs(g_vals).mean() < 0.15
+
+
+def test_generation_is_deterministic_and_resumes(tmp_path, tiny_dataset):  # noqa: F811
+    generate(tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3,
+             categories=["lamp"], jobs=1, aux=False)
+    shape = tmp_path / "lamp" / "lamp_00003"
+    first = (shape / "views.json").read_text()
+    mtime = (shape / "views.json").stat().st_mtime_ns
+    generate(tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3,
+             categories=["lamp"], jobs=1, aux=False)
+    assert (shape / "views.json").stat().st_mtime_ns == mtime  # finished shapes are skipped
+    other = tmp_path / "again"
+    generate(other, per_category=1, views=2, size_px=64, regime="hard", seed=3,
+             categories=["lamp"], jobs=1, aux=False)
+    assert (other / "lamp" / "lamp_00003" / "views.json").read_text() == first
+    records = json.loads(first)["views"]
+    assert any(np.abs(r["shift"]).max() > 0 for r in records)  # the hard regime shifts

@@ -1,0 +1,71 @@
+"""ONNX export: parity with torch on random and real rendered inputs, metadata, manifest."""
+
+import json
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+import torch
+
+from disn_cli import conventions as cv
+from disn_cli.runtime import Model, read_manifest
+from export.onnx_export import export_checkpoint, torch_reference
+from models.dataset import ShapeViews
+from tests.fixtures_data import tiny_checkpoint, tiny_dataset  # noqa: F401
+
+
+@pytest.fixture(scope="module")
+def exported(tiny_checkpoint, tmp_path_factory):  # noqa: F811
+    out = tmp_path_factory.mktemp("onnx")
+    export_checkpoint(tiny_checkpoint, out)
+    return out
+
+
+def test_files_metadata_and_manifest(exported):
+    manifest = read_manifest(exported)
+    assert set(manifest["files"]) == {"pose.onnx", "sdf_image.onnx", "sdf_points.onnx"}
+    for name in manifest["files"]:
+        model = onnx.load(str(exported / name))
+        assert model.opset_import[0].version >= 17
+        meta = {p.key: p.value for p in model.metadata_props}
+        for key in ("conventions_version", "image_size_px", "intrinsics", "normalisation",
+                    "iso_offset", "config_hash", "model_version"):
+            assert key in meta, (name, key)
+        assert meta["conventions_version"] == cv.CONVENTIONS_VERSION
+        assert np.allclose(json.loads(meta["intrinsics"]), cv.intrinsics(137))
+    assert not list(exported.glob("*.data"))  # self-contained files
+
+
+def _inputs(tiny_dataset):  # noqa: F811
+    rng = np.random.default_rng(0)
+    random_image = rng.random((137, 137, 3), dtype=np.float32)
+    real = ShapeViews(tiny_dataset, "test")[0]["image"].numpy().transpose(1, 2, 0)
+    return [random_image, np.ascontiguousarray(real)]
+
+
+def test_onnxruntime_matches_torch(exported, tiny_checkpoint, tiny_dataset):  # noqa: F811
+    sdf_ref, pose_ref = torch_reference(tiny_checkpoint)
+    model = Model(exported)
+    points = (np.random.default_rng(1).random((4000, 3), dtype=np.float32) * 2 - 1) * cv.GRID_HALF_EXTENT
+    for image in _inputs(tiny_dataset):
+        t_img = torch.from_numpy(image.transpose(2, 0, 1)[None].copy())
+        RT = model.estimate_camera(image)
+        RT_torch = pose_ref(t_img)[0].numpy()
+        assert np.abs(RT - RT_torch).max() <= 1e-5
+        sdf = model.sdf(points, model.K, RT, model.encode(image))
+        ref = sdf_ref(t_img, torch.tensor(model.K, dtype=torch.float32)[None],
+                      torch.tensor(RT, dtype=torch.float32)[None], torch.from_numpy(points)).numpy()
+        assert np.abs(sdf - ref).max() <= 1e-4
+
+
+def test_point_part_takes_any_batch_size(exported):
+    sess = ort.InferenceSession(str(exported / "sdf_points.onnx"))
+    assert sess.get_inputs()[0].shape[0] == "n"
+    model = Model(exported)
+    feats = model.encode(np.ones((137, 137, 3), np.float32))
+    RT = model.estimate_camera(np.ones((137, 137, 3), np.float32))
+    pts = np.random.default_rng(2).random((1000, 3), dtype=np.float32) - 0.5
+    whole = model.sdf(pts, model.K, RT, feats)
+    parts = np.concatenate([model.sdf(pts[:7], model.K, RT, feats), model.sdf(pts[7:], model.K, RT, feats)])
+    assert np.allclose(whole, parts, atol=1e-6)

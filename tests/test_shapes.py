@@ -1,0 +1,187 @@
+"""Tests of the procedural ShapeNet-like shape generator (models.shapes)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from disn_cli import conventions as cv
+from models import shapes
+from models.shapes import CATEGORIES, SYNSET_IDS, make_shape
+
+SEEDS = (0, 1, 2, 3)
+#: More seeds for the cheap orientation rules, so that most variants of a family are hit.
+RULE_SEEDS = tuple(range(16))
+
+_cache: dict[tuple[str, int], object] = {}
+_timings: list[float] = []
+
+
+def shape(category: str, seed: int):
+    key = (category, seed)
+    if key not in _cache:
+        t0 = time.perf_counter()
+        _cache[key] = make_shape(category, seed)
+        _timings.append(time.perf_counter() - t0)
+    return _cache[key]
+
+
+ALL = [(c, s) for c in CATEGORIES for s in SEEDS]
+
+
+def test_categories_and_synsets():
+    assert CATEGORIES == (
+        "airplane",
+        "bench",
+        "cabinet",
+        "car",
+        "chair",
+        "display",
+        "lamp",
+        "loudspeaker",
+        "rifle",
+        "sofa",
+        "table",
+        "telephone",
+        "watercraft",
+    )
+    assert set(SYNSET_IDS) == set(CATEGORIES)
+    assert all(len(v) == 8 and v.isdigit() for v in SYNSET_IDS.values())
+    assert len(set(SYNSET_IDS.values())) == len(CATEGORIES)
+    assert SYNSET_IDS["chair"] == "03001627"
+    assert SYNSET_IDS["airplane"] == "02691156"
+    assert SYNSET_IDS["car"] == "02958343"
+    assert SYNSET_IDS["table"] == "04379243"
+
+
+def test_unknown_category():
+    with pytest.raises(ValueError):
+        make_shape("giraffe", 0)
+
+
+@pytest.mark.parametrize("category,seed", ALL)
+def test_watertight_single_volume(category, seed):
+    m = shape(category, seed)
+    assert m.is_watertight
+    assert m.is_volume
+    assert m.body_count == 1  # one connected solid, no floating parts
+    assert 50 < len(m.faces) < 30000
+    assert m.volume > 0
+
+
+@pytest.mark.parametrize("category,seed", ALL)
+def test_normalised(category, seed):
+    m = shape(category, seed)
+    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+    assert abs(np.linalg.norm(v, axis=1).max() - 1.0) < 1e-6
+    tri = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    centroid = (tri.mean(axis=1) * area[:, None]).sum(0) / area.sum()
+    assert np.abs(centroid).max() < 1e-6
+    centre, scale = cv.normalization(v, f)
+    assert np.abs(centre).max() < 1e-6 and abs(scale - 1.0) < 1e-6
+
+
+@pytest.mark.parametrize("category,seed", ALL)
+def test_face_colours(category, seed):
+    m = shape(category, seed)
+    fc = np.asarray(m.visual.face_colors)
+    assert fc.shape == (len(m.faces), 4)
+    assert fc.dtype == np.uint8
+    assert (fc[:, 3] == 255).all()
+    assert len(np.unique(fc[:, :3], axis=0)) >= 2  # several materials per object
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_deterministic_and_seed_dependent(category):
+    a, b = make_shape(category, 7), make_shape(category, 7)
+    assert np.array_equal(a.vertices, b.vertices)
+    assert np.array_equal(a.faces, b.faces)
+    assert np.array_equal(a.visual.face_colors, b.visual.face_colors)
+    c = make_shape(category, 8)
+    assert a.vertices.shape != c.vertices.shape or not np.allclose(a.vertices, c.vertices)
+    assert a.metadata["category"] == category
+    assert a.metadata["synset_id"] == SYNSET_IDS[category]
+    assert a.metadata["seed"] == 7
+
+
+def test_rng_uses_category_and_seed():
+    x = shapes._rng("chair", 3).random(4)
+    assert np.array_equal(x, shapes._rng("chair", 3).random(4))
+    assert not np.array_equal(x, shapes._rng("table", 3).random(4))
+    assert not np.array_equal(x, shapes._rng("chair", 4).random(4))
+
+
+def _band(v, axis, lo_frac, hi_frac):
+    """Vertices whose coordinate on `axis` lies in [lo_frac, hi_frac] of the extent."""
+    a, b = v[:, axis].min(), v[:, axis].max()
+    t = (v[:, axis] - a) / (b - a)
+    return v[(t >= lo_frac) & (t <= hi_frac)]
+
+
+@pytest.mark.parametrize("category", ["chair", "table", "bench", "sofa", "cabinet"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_furniture_stands_on_a_broad_base(category, seed):
+    v = np.asarray(shape(category, seed).vertices)
+    ext = np.ptp(v, axis=0)
+    assert ext[1] > 0.3  # not a flat slab
+    floor = v[v[:, 1] < v[:, 1].min() + 0.02]
+    foot = np.ptp(floor[:, [0, 2]], axis=0)
+    assert (foot > 0.25 * ext[[0, 2]]).all()  # legs / base spread under the object
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_table_top_is_highest_and_widest(seed):
+    v = np.asarray(shape("table", seed).vertices)
+    top = v[v[:, 1] > v[:, 1].max() - 0.02]
+    assert (np.ptp(top[:, [0, 2]], axis=0) > 0.8 * np.ptp(v[:, [0, 2]], axis=0)).all()
+
+
+@pytest.mark.parametrize("seed", RULE_SEEDS)
+def test_chair_back_is_behind(seed):
+    v = np.asarray(make_shape("chair", seed).vertices)
+    assert v[np.argmax(v[:, 1]), 0] < 0  # the top of the back is on the -X side
+    upper = _band(v, 1, 0.8, 1.0)
+    assert upper[:, 0].mean() < 0
+
+
+@pytest.mark.parametrize("seed", RULE_SEEDS)
+def test_car_nose_is_lower_than_tail(seed):
+    v = np.asarray(make_shape("car", seed).vertices)
+    nose, tail = _band(v, 0, 0.85, 1.0), _band(v, 0, 0.0, 0.15)
+    assert nose[:, 1].max() < tail[:, 1].max()
+    assert np.ptp(v[:, 0]) > 1.5 * np.ptp(v[:, 2])  # long axis along X
+
+
+@pytest.mark.parametrize("seed", RULE_SEEDS)
+def test_airplane_nose_forward_tail_up(seed):
+    v = np.asarray(make_shape("airplane", seed).vertices)
+    assert v[np.argmax(v[:, 1]), 0] < 0  # the fin tip (highest point) is aft
+    nose = _band(v, 0, 0.97, 1.0)
+    assert np.ptp(nose[:, 2]) < 0.4 * np.ptp(v[:, 2])  # a nose (or propeller), not a wing
+    assert np.ptp(v[:, 2]) > 0.5  # wings span along Z
+
+
+@pytest.mark.parametrize("seed", RULE_SEEDS)
+def test_rifle_muzzle_forward(seed):
+    v = np.asarray(make_shape("rifle", seed).vertices)
+    muzzle, butt = _band(v, 0, 0.92, 1.0), _band(v, 0, 0.0, 0.08)
+    assert np.ptp(muzzle[:, 1]) < np.ptp(butt[:, 1])
+
+
+@pytest.mark.parametrize("seed", RULE_SEEDS[:8])
+def test_display_screen_faces_front(seed):
+    m = make_shape("display", seed)
+    fc = np.asarray(m.visual.face_colors)[:, :3]
+    glass = (fc == np.array(shapes.GLASS)).all(axis=1)
+    assert glass.any()
+    n = (m.face_normals[glass] * m.area_faces[glass, None]).sum(0)
+    assert n[0] > 0.5 * np.linalg.norm(n)
+
+
+def test_speed():
+    for c in CATEGORIES:
+        shape(c, 11)
+    assert np.mean(_timings) < 0.5

@@ -115,10 +115,16 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     far = min(1e4 * spread, 1e30)
     padded = np.full((n + 2,) * 3, level + far, dtype=np.float32)
     padded[1:-1, 1:-1, 1:-1] = grid
+    inner = padded[1:-1, 1:-1, 1:-1]
     if not all_finite:
-        inner = padded[1:-1, 1:-1, 1:-1]
         inner[np.isnan(inner) | (inner == np.inf)] = level + far
         inner[inner == -np.inf] = level - far
+    # A node exactly at the level makes marching cubes emit coincident vertices and zero-area
+    # faces; treat it as just outside (the solid is {sdf < level}), which moves the surface by
+    # at most float32 rounding.
+    on_level = inner == np.float32(level)
+    if on_level.any():
+        inner[on_level] = np.nextafter(np.float32(level), np.float32(np.inf))
 
     try:
         verts, faces, _, _ = marching_cubes(padded, level)

@@ -117,43 +117,40 @@ class Renderer:
         n = len(pix)
         hit = np.zeros(n, bool)
         hit[ray] = True
-        face = np.full(n, -1)
-        face[ray] = tri
-        points = np.zeros((n, 3))
-        points[ray] = loc
 
+        # shade only the samples that hit (typically a fraction of the image)
         scale = np.linalg.norm(rotation[0])
         R = rotation / scale
-        normals_cam = np.zeros((n, 3))
-        normals_cam[ray] = self.face_normals[tri] @ R.T
-        # flip normals facing away (inside views of thin open parts never happen on solids,
-        # but keep shading sane)
-        view_cam = rays_cam / np.linalg.norm(rays_cam, axis=1, keepdims=True)
-        facing = np.einsum("ij,ij->i", normals_cam, view_cam)
-        normals_cam[facing > 0] *= -1
-        albedo = np.zeros((n, 3), np.float32)
-        albedo[ray] = self.face_albedo[tri]
-        depth = np.zeros(n)
-        depth[ray] = camera.to_camera(loc, RT)[:, 2]
-
-        shade = np.tile(lighting.ambient_rgb, (n, 1))
-        spec = np.zeros((n, 1))
+        n_hit = self.face_normals[tri] @ R.T
+        view_hit = rays_cam[ray] / np.linalg.norm(rays_cam[ray], axis=1, keepdims=True)
+        facing = np.einsum("ij,ij->i", n_hit, view_hit)
+        n_hit[facing > 0] *= -1  # two-sided shading for open parts of soups
+        albedo_hit = self.face_albedo[tri]
+        shade = np.tile(lighting.ambient_rgb, (len(ray), 1))
+        spec = np.zeros((len(ray), 1))
         for ldir, lrgb in ((lighting.key_dir, lighting.key_rgb), (lighting.fill_dir, lighting.fill_rgb)):
             to_light = -np.asarray(ldir)
-            ndl = np.clip(normals_cam @ to_light, 0, None)[:, None]
+            ndl = np.clip(n_hit @ to_light, 0, None)[:, None]
             shade = shade + ndl * lrgb
-            half = to_light[None, :] - view_cam
+            half = to_light[None, :] - view_hit
             half /= np.linalg.norm(half, axis=1, keepdims=True)
-            ndh = np.clip(np.einsum("ij,ij->i", normals_cam, half), 0, None)[:, None]
+            ndh = np.clip(np.einsum("ij,ij->i", n_hit, half), 0, None)[:, None]
             spec = spec + lighting.specular * (ndh**lighting.shininess) * (ndl > 0) * lrgb.mean()
-        color = np.clip(albedo * shade + spec, 0, 1)
+        color = np.zeros((n, 3))
+        color[ray] = np.clip(albedo_hit * shade + spec, 0, 1)
+        normals_cam = np.zeros((n, 3))
+        normals_cam[ray] = n_hit
+        albedo = np.zeros((n, 3), np.float32)
+        albedo[ray] = albedo_hit
+        depth = np.zeros(n)
+        depth[ray] = camera.to_camera(loc, RT)[:, 2]
 
         def pool(a, channels):
             a = a.reshape(size_px, s, size_px, s, channels)
             return a.mean(axis=(1, 3))
 
         coverage = pool(hit.astype(np.float32), 1)[..., 0]
-        color_sum = pool(color * hit[:, None], 3)
+        color_sum = pool(color, 3)
         with np.errstate(invalid="ignore", divide="ignore"):
             straight = np.where(coverage[..., None] > 0, color_sum / coverage[..., None], 0)
         rgba = np.concatenate([straight, coverage[..., None]], axis=-1)

@@ -420,23 +420,26 @@ def wing(
     t_ratio: float,
     sweep_deg: float,
     dihedral_deg: float = 0.0,
-    min_t: float = 0.02,
+    min_t: float = 0.026,
     n: int = 10,
 ) -> M:
     """Tapered, swept airfoil wing in a local frame: chord along x (leading edge towards +x),
-    thickness along y, span along +z from the root section (its quarter chord at the origin)."""
+    thickness along y, span along +z from the root section (its quarter chord at the origin).
+
+    The section is a NACA 00xx profile, thickened so that no section is thinner than min_t and
+    with a blunt trailing edge, so that the whole surface survives a 256^3 grid."""
     s = 0.5 * (1 - np.cos(np.linspace(0, np.pi, n)))
-    yt = (
-        5
-        * t_ratio
-        * (0.2969 * np.sqrt(s) - 0.126 * s - 0.3516 * s**2 + 0.2843 * s**3 - 0.1036 * s**4)
-    )
+    poly5 = 0.2969 * np.sqrt(s) - 0.126 * s - 0.3516 * s**2 + 0.2843 * s**3 - 0.1036 * s**4
+    yt = 5 * t_ratio * chord * poly5
+    if 2 * yt.max() < min_t:
+        yt *= min_t / (2 * yt.max())
+    yt = yt + 0.15 * min_t * s  # blunt trailing edge
     x = (0.25 - s) * chord  # leading edge at +0.25 chord
-    upper = np.stack([x, yt * chord], 1)
-    lower = np.stack([x[::-1], -yt[::-1] * chord], 1)[1:-1]
+    upper = np.stack([x, yt], 1)
+    lower = np.stack([x[::-1], -yt[::-1]], 1)[:-1]
     poly = np.concatenate([upper, lower])
-    root_t = 2 * yt.max() * chord
-    ty = max(taper, min(1.0, min_t / max(root_t, 1e-6)))
+    root_t = 2 * yt.max()
+    ty = max(taper, min(1.0, min_t / root_t))
     m = _cs(poly).extrude(float(span), 0, 0.0, (float(taper), float(ty)))
     sh = np.array(
         [
@@ -860,7 +863,7 @@ def _table(rng, S: _Shape) -> str:
             leg_col,
         )
         if rng.random() < 0.5:
-            rf = _U(rng, 0.25, 0.42) * (Lz / 1.2)
+            rf = min(_U(rng, 0.25, 0.42) * (Lz / 1.2), 0.45 * Dx)
             S.add(
                 revolve(
                     [(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48
@@ -869,7 +872,7 @@ def _table(rng, S: _Shape) -> str:
             )
         else:
             n = int(rng.choice([3, 4, 4, 5]))
-            Ra = _U(rng, 0.3, 0.45) * (Lz / 1.2)
+            Ra = min(_U(rng, 0.3, 0.45) * (Lz / 1.2), 0.45 * Dx)
             for i in range(n):
                 a = 2 * np.pi * i / n + np.pi / 4
                 d = np.array([np.cos(a), 0.0, np.sin(a)])
@@ -928,7 +931,9 @@ def _bench(rng, S: _Shape) -> str:
     metal = _metal(rng, [0, 2, 3, 5])
     seat_col = wood if rng.random() < 0.8 else _plastic(rng)
     support = _pick(rng, ["legs", "panels", "frame"], [0.45, 0.3, 0.25])
-    sup_col = _shade(wood, _U(rng, 0.7, 0.9)) if (support != "frame" and rng.random() < 0.6) else metal
+    sup_col = (
+        _shade(wood, _U(rng, 0.7, 0.9)) if (support != "frame" and rng.random() < 0.6) else metal
+    )
     ys = H - t
     slatted = rng.random() < 0.5
     if slatted:
@@ -1421,10 +1426,10 @@ def _airplane(rng, S: _Shape) -> str:
     twin = kind == "fighter" and rng.random() < 0.5
     if twin:
         for sz in (-1, 1):
-            f = wing(fin_c, fin_h, fin_taper, 0.06, fin_sweep, 0, 0.02)
+            f = wing(fin_c, fin_h, fin_taper, 0.06, fin_sweep, 0)
             S.add(_tf(f, _rx(sz * 15) @ _rx(-90), (xf + 0.05, R * 0.5, sz * R * 0.8)), tail_col)
     else:
-        f = wing(fin_c, fin_h + trr, fin_taper, 0.1, fin_sweep, 0, 0.02)
+        f = wing(fin_c, fin_h + trr, fin_taper, 0.1, fin_sweep, 0)
         S.add(_tf(f, _rx(-90), (xf, ty, 0)), tail_col)
     h_span = _U(rng, 0.25, 0.38) if kind != "fighter" else _U(rng, 0.22, 0.35)
     h_c = _U(rng, 0.14, 0.22) if kind != "fighter" else _U(rng, 0.2, 0.3)
@@ -1822,7 +1827,7 @@ def _watercraft(rng, S: _Shape) -> str:
         S.add(fin, col)
         S.add(fin.mirror((0, 0, 1)), col)
         for a in (0, 90, 180, 270):
-            f = wing(0.14, R + 0.12, 0.6, 0.1, 25, 0, 0.02)
+            f = wing(0.14, R + 0.12, 0.6, 0.1, 25, 0)
             S.add(_tf(f, _rx(a), (-0.85, 0, 0)), col)
         _propeller(
             S, rng, (-1.0, 0, 0), int(rng.integers(5, 8)), 0.1, (150, 120, 70), (150, 120, 70), 0.03
@@ -1998,14 +2003,14 @@ def _watercraft(rng, S: _Shape) -> str:
                 (xm - 0.005, fb + hm - 0.04),
                 (xm - lb + 0.03, yb + 0.02),
             ]
-            S.add(extrude(np.asarray(main), "xy", -0.009, 0.009), sail_col)
+            S.add(extrude(np.asarray(main), "xy", -0.011, 0.011), sail_col)
             xb = 0.97
             jib = [
                 (xm + 0.02, fb + 0.06),
                 (xm + 0.01, fb + hm * 0.8),
                 (xb - 0.04, deck(xb - 0.04) + 0.03),
             ]
-            S.add(extrude(np.asarray(jib), "xy", -0.009, 0.009), sail_col)
+            S.add(extrude(np.asarray(jib), "xy", -0.011, 0.011), sail_col)
             variant += "/sails"
         else:
             S.add(cyl((xm, fb + hm * 0.9, 0), (0.95, deck(0.95), 0), 0.01, seg=8), mast_col)
@@ -2156,7 +2161,9 @@ def _display(rng, S: _Shape) -> str:
             y = yc - Hp / 2 - bz / 2
             z = -Wp / 2 + 0.06 + 0.06 * k
             S.add(cyl((T / 2 - 0.01, y, z), (T / 2 + 0.012, y, z), 0.014, seg=12), vent)
-        S.add(box((-Dd * 0.3, y0 - 0.01, 0), (Dd * 0.3, 0.04, Wp * 0.3)), body)
+        S.add(
+            box((-Dd * 0.3, yc / 2, 0), (Dd * 0.3, yc, Wp * 0.3)), body
+        )  # swivel neck into the tube
     else:
         r = _U(rng, 0.0, 0.04)
         S.add(rbox((0, yc, 0), (T, Hp + 2 * bz + chin, Wp + 2 * bz), r, "x"), body)

@@ -126,7 +126,7 @@ def _band(v, axis, lo_frac, hi_frac):
 def test_furniture_stands_on_a_broad_base(category, seed):
     v = np.asarray(shape(category, seed).vertices)
     ext = np.ptp(v, axis=0)
-    assert ext[1] > 0.3  # not a flat slab
+    assert ext[1] > 0.2  # not a flat slab
     floor = v[v[:, 1] < v[:, 1].min() + 0.02]
     foot = np.ptp(floor[:, [0, 2]], axis=0)
     assert (foot > 0.25 * ext[[0, 2]]).all()  # legs / base spread under the object

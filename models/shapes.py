@@ -421,26 +421,27 @@ def wing(
     sweep_deg: float,
     dihedral_deg: float = 0.0,
     min_t: float = 0.026,
-    n: int = 10,
+    n: int = 12,
 ) -> M:
     """Tapered, swept airfoil wing in a local frame: chord along x (leading edge towards +x),
     thickness along y, span along +z from the root section (its quarter chord at the origin).
 
-    The section is a NACA 00xx profile, thickened so that no section is thinner than min_t and
-    with a blunt trailing edge, so that the whole surface survives a 256^3 grid."""
+    Sections are NACA 00xx profiles, thickened where they would be thinner than min_t and with a
+    blunt trailing edge, so that the whole surface survives a 256^3 grid."""
     s = 0.5 * (1 - np.cos(np.linspace(0, np.pi, n)))
     poly5 = 0.2969 * np.sqrt(s) - 0.126 * s - 0.3516 * s**2 + 0.2843 * s**3 - 0.1036 * s**4
-    yt = 5 * t_ratio * chord * poly5
-    if 2 * yt.max() < min_t:
-        yt *= min_t / (2 * yt.max())
-    yt = yt + 0.15 * min_t * s  # blunt trailing edge
-    x = (0.25 - s) * chord  # leading edge at +0.25 chord
-    upper = np.stack([x, yt], 1)
-    lower = np.stack([x[::-1], -yt[::-1]], 1)[:-1]
-    poly = np.concatenate([upper, lower])
-    root_t = 2 * yt.max()
-    ty = max(taper, min(1.0, min_t / root_t))
-    m = _cs(poly).extrude(float(span), 0, 0.0, (float(taper), float(ty)))
+    rings = []
+    for z, c in ((0.0, chord), (span, chord * taper)):
+        yt = 5 * t_ratio * c * poly5
+        if 2 * yt.max() < min_t:
+            yt = yt * (min_t / (2 * yt.max()))
+        yt = np.maximum(yt, 0.25 * min_t * np.minimum(s / 0.3, 1.0))  # blunt trailing part
+        x = (0.25 - s) * c  # leading edge at +0.25 chord
+        upper = np.stack([x, yt], 1)
+        lower = np.stack([x[::-1], -yt[::-1]], 1)[1:-1]
+        sec = np.concatenate([upper, lower])
+        rings.append(np.concatenate([sec, np.full((len(sec), 1), z)], 1))
+    m = loft(rings)
     sh = np.array(
         [
             [1, 0, -np.tan(np.radians(sweep_deg))],

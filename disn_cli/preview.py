@@ -69,7 +69,8 @@ def write_preview(result, path) -> None:
     scale_k = size / result.prepared.model_rgb.shape[0]
     K = result.K.copy()
     K[:2] *= scale_k
-    panels = [Image.fromarray((result.prepared.model_rgb * 255).round().astype(np.uint8)).resize((size, size), Image.BICUBIC)]
+    seen = (result.prepared.model_rgb * 255).round().astype(np.uint8)
+    panels = [Image.fromarray(seen).resize((size, size), Image.BICUBIC)]
     verts = m.vertices
     panels.append(Image.fromarray(render_mesh(verts, m.faces, K, result.RT, size, m.vertex_colors)))
     params = camera.look_at_params(result.RT, cv.VIEW_SCALE)

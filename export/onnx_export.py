@@ -89,12 +89,19 @@ def _set_metadata(path: Path, meta: dict) -> None:
 
 
 def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
-                      image_size_px: int = cv.IMAGE_SIZE_PX) -> dict:
-    """Export a training checkpoint's networks to ``out``; returns the manifest."""
+                      image_size_px: int = cv.IMAGE_SIZE_PX, pose_checkpoint: Path | None = None) -> dict:
+    """Export a training checkpoint's networks to ``out``; returns the manifest.
+
+    ``pose_checkpoint``: take the pose network from another run (the networks are trained
+    separately, as in the paper)."""
     state = load_checkpoint(checkpoint)
     sdf_net, pose_net = build_models(state)
+    if pose_checkpoint is not None:
+        pose_state = load_checkpoint(pose_checkpoint)
+        _, pose_net = build_models(pose_state)
+        state = {**state, "pose_config": pose_state["pose_config"]}
     if sdf_net is None or pose_net is None:
-        raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network")
+        raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network (or --pose-checkpoint)")
     out.mkdir(parents=True, exist_ok=True)
     image = torch.rand(1, 3, image_size_px, image_size_px)
     common = {
@@ -163,8 +170,11 @@ def main(argv=None) -> int:
     parser.add_argument("--checkpoint", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--model-version", default="0.1.0")
+    parser.add_argument("--pose-checkpoint", type=Path, default=None,
+                        help="take the pose network from this checkpoint")
     args = parser.parse_args(argv)
-    manifest = export_checkpoint(args.checkpoint, args.out, args.model_version)
+    manifest = export_checkpoint(args.checkpoint, args.out, args.model_version,
+                                 pose_checkpoint=args.pose_checkpoint)
     print(json.dumps(manifest, indent=1))
     return 0
 

@@ -105,7 +105,7 @@ def render_views(mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px:
     (out_dir / "views").mkdir(parents=True, exist_ok=True)
     records = []
     for i, params in enumerate(sample_views(rng, count, regime)):
-        for attempt in range(30):
+        for _attempt in range(30):
             K, RT = view_camera(params, size_px)
             images = renderer.render(K, RT, size_px, Lighting.random(rng))
             if not touches_border(images["rgba"][..., 3], margin_px=2):

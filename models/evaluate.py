@@ -84,7 +84,8 @@ def summarise(rows: list[dict]) -> dict:
 
 def markdown(summary: dict, title: str) -> str:
     lines = [f"### {title}", "",
-             "| category | n | camera | CD x1000 | EMD x100 | IoU % | F@0.5% | F@1% | F@2% | F@5% | F@10% | F@20% | no surface |",
+             "| category | n | camera | CD x1000 | EMD x100 | IoU % | F@0.5% | F@1% | F@2% | F@5% | F@10% | F@20% "
+             "| no surface |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for cat, e in summary.items():
         for label in ("est", "gt"):
@@ -136,7 +137,8 @@ def main(argv=None) -> int:
             "training_steps": model.manifest.get("training_steps"), "resolution": args.resolution,
             "views_per_shape": args.views, "shapes": len(ids), "seconds": time.perf_counter() - t0}
     (args.out / "results.json").write_text(json.dumps({"meta": meta, "summary": summary, "rows": rows}, indent=1))
-    title = args.title or f"{args.split} split of {args.data.name} ({len(ids)} shapes x {args.views} views, {args.resolution}^3)"
+    title = args.title or (f"{args.split} split of {args.data.name} "
+                           f"({len(ids)} shapes x {args.views} views, {args.resolution}^3)")
     text = markdown(summary, title)
     (args.out / "results.md").write_text(text)
     print(text)

@@ -40,32 +40,38 @@ from models.networks import (
 )
 
 
+def _opt(default, help_text: str):
+    """A config field with its command-line help."""
+    return field(default=default, metadata={"help": help_text})
+
+
 @dataclass
 class TrainConfig:
     """Every training option; the command-line flags and their help are generated from this."""
 
-    data: str = field(default="", metadata={"help": "data set folder (models.data layout)"})
-    out: str = field(default="runs/default", metadata={"help": "run folder (resumes if present)"})
-    train: str = field(default="both", metadata={"help": "which networks: sdf | pose | both"})
-    preset: str = field(default="slim", metadata={"help": "network size: slim (CPU) | paper (VGG-16)"})
-    variant: str = field(default="two-stream", metadata={"help": "SDF variant: two-stream | one-stream | global | binary"})
-    steps: int = field(default=100000, metadata={"help": "stop after this many optimiser steps"})
-    max_minutes: float = field(default=0.0, metadata={"help": "stop (and checkpoint) after this wall time; 0 = no limit"})
-    batch: int = field(default=16, metadata={"help": "images per step (per process under DDP)"})
-    points: int = field(default=1024, metadata={"help": "SDF points per image per step (paper: 2048)"})
-    surface_points: int = field(default=512, metadata={"help": "points per image for the camera loss"})
-    lr: float = field(default=1e-4, metadata={"help": "Adam learning rate"})
-    beta1: float = field(default=0.9, metadata={"help": "Adam beta1 (DISN code: 0.5)"})
-    lr_decay_every_samples: int = field(default=200000, metadata={"help": "multiply lr by lr_decay every this many images (code: 0.9 / 200k)"})
-    lr_decay: float = field(default=0.9, metadata={"help": "lr decay factor"})
-    fast: bool = field(default=False, metadata={"help": "use the split-weight / projected-map form in training (measured slower at training point counts; see bench/bench_train.py)"})
-    predict_shift: bool = field(default=False, metadata={"help": "pose shift head (for 'hard' views)"})
-    seed: int = field(default=0, metadata={"help": "seed of weights init and data order"})
-    threads: int = field(default=0, metadata={"help": "torch intra-op threads; 0 = torch default"})
-    val_every: int = field(default=500, metadata={"help": "validate every this many steps"})
-    val_items: int = field(default=96, metadata={"help": "validation (shape, view) items"})
-    checkpoint_every_s: float = field(default=300.0, metadata={"help": "checkpoint at least this often"})
-    max_views: int = field(default=0, metadata={"help": "use at most this many views per shape; 0 = all"})
+    data: str = _opt("", "data set folder (models.data layout)")
+    out: str = _opt("runs/default", "run folder (resumes if present)")
+    train: str = _opt("both", "which networks: sdf | pose | both")
+    preset: str = _opt("slim", "network size: slim (CPU) | paper (VGG-16)")
+    variant: str = _opt("two-stream", "SDF variant: two-stream | one-stream | global | binary")
+    steps: int = _opt(100000, "stop after this many optimiser steps")
+    max_minutes: float = _opt(0.0, "stop (and checkpoint) after this wall time; 0 = no limit")
+    batch: int = _opt(16, "images per step (per process under DDP)")
+    points: int = _opt(1024, "SDF points per image per step (paper: 2048)")
+    surface_points: int = _opt(512, "points per image for the camera loss")
+    lr: float = _opt(1e-4, "Adam learning rate")
+    beta1: float = _opt(0.9, "Adam beta1 (DISN code: 0.5)")
+    lr_decay_every_samples: int = _opt(200000, "multiply lr by lr_decay every this many images (code: 0.9 / 200k)")
+    lr_decay: float = _opt(0.9, "lr decay factor")
+    fast: bool = _opt(False, "use the split-weight / projected-map form in training (slower at training "
+                             "point counts: see bench/bench_train.py)")
+    predict_shift: bool = _opt(False, "pose shift head (for 'hard' views)")
+    seed: int = _opt(0, "seed of weights init and data order")
+    threads: int = _opt(0, "torch intra-op threads; 0 = torch default")
+    val_every: int = _opt(500, "validate every this many steps")
+    val_items: int = _opt(96, "validation (shape, view) items")
+    checkpoint_every_s: float = _opt(300.0, "checkpoint at least this often")
+    max_views: int = _opt(0, "use at most this many views per shape; 0 = all")
 
 
 def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:

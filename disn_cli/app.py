@@ -15,7 +15,6 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -62,12 +61,20 @@ def _stderr_console(quiet: bool):
     return Console(stderr=True, quiet=quiet, highlight=False)
 
 
+def _one_line(message: str) -> str:
+    """The message with control characters escaped (a file name may hold a newline)."""
+    if not any(ord(c) < 32 or ord(c) == 127 for c in message):
+        return message
+    return "".join(c.encode("unicode_escape").decode("ascii") if ord(c) < 32 or ord(c) == 127 else c
+                   for c in message)
+
+
 def _error_line(message: str) -> None:
-    sys.stderr.write(f"disn: error: {message}\n")
+    sys.stderr.write(f"disn: error: {_one_line(message)}\n")
     sys.stderr.flush()
 
 
-def _load_model(model_dir: Optional[Path], threads: int, provider: str):
+def _load_model(model_dir: Path | None, threads: int, provider: str):
     from disn_cli.runtime import Model
 
     return Model(model_dir, threads=threads, provider=provider)
@@ -79,7 +86,7 @@ class Job:
 
     source: object  # Path or bytes (stdin)
     name: str  # shown in messages
-    output: Optional[Path]  # None: stdout
+    output: Path | None  # None: stdout
     relative: str  # for the summary
 
 
@@ -110,9 +117,10 @@ def _expand_inputs(inputs: list[str]) -> tuple[list[tuple[object, str, str]], bo
                 dirs.sort()
                 for f in sorted(files):
                     p = Path(root) / f
-                    # by content; a file named like an image that is not one is kept so that
-                    # its failure is reported instead of silently skipped
-                    if p.is_file() and (is_image_file(p) or p.suffix.lower() in _IMAGE_SUFFIXES):
+                    # by content; an entry named like an image that is not one (text, a FIFO, a
+                    # dangling or looping symlink, a file deleted since) is kept so that its
+                    # failure is reported instead of silently skipped
+                    if is_image_file(p) or (p.suffix.lower() in _IMAGE_SUFFIXES and not p.is_dir()):
                         found.append(p)
             if not found:
                 raise InputError(f"{path}: folder holds no image files")
@@ -124,7 +132,7 @@ def _expand_inputs(inputs: list[str]) -> tuple[list[tuple[object, str, str]], bo
     return items, saw_folder
 
 
-def _plan_jobs(inputs: list[str], output: str, fmt: Optional[str]) -> tuple[list[Job], str, bool]:
+def _plan_jobs(inputs: list[str], output: str, fmt: str | None) -> tuple[list[Job], str, bool]:
     """Decide single-file / folder / stdout mode; returns (jobs, format, folder_mode)."""
     from disn_cli.mesh import EXPORTERS, format_from_path
 
@@ -153,15 +161,19 @@ def _plan_jobs(inputs: list[str], output: str, fmt: Optional[str]) -> tuple[list
     for source, name, rel in items:
         target = out / f"{rel}.{fmt}"
         # names come from relative paths inside the input folders or from base names, so they
-        # stay inside the output folder; check anyway (defence in depth)
-        resolved = target.resolve()
-        if out.resolve() not in resolved.parents:
+        # stay inside the output folder; check anyway (defence in depth).  Only the folder is
+        # resolved: an existing output that is a symlink is replaced itself, never written
+        # through (mesh.write_mesh_atomic renames over the link).
+        folder = target.parent.resolve()
+        if folder != out.resolve() and out.resolve() not in folder.parents:
             raise OutputError(f"{name}: output name would escape {out}")
-        if target in seen:
-            stem = f"{rel}_{len(seen)}"
+        stem, n = rel, 0
+        while target in seen:  # same stem twice (a.png + a.jpg, or x.png from two folders)
+            n += 1
+            stem = f"{rel}_{n}"
             target = out / f"{stem}.{fmt}"
         seen.add(target)
-        jobs.append(Job(source, name, target, rel))
+        jobs.append(Job(source, name, target, stem))
     return jobs, fmt, True
 
 
@@ -188,15 +200,22 @@ def _install_signal_handlers():
 _WORKER = {}
 
 
+def _worker_sigterm(signum, frame):
+    if _WORKER.get("busy"):
+        raise Interrupted(EXIT_SIGTERM)  # unwinds the job: its temporary file is removed
+    os._exit(EXIT_SIGTERM)  # idle: nothing to clean up
+
+
 def _worker_init(model_dir, threads, provider, options_dict):
     from disn_cli.pipeline import Options
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+    signal.signal(signal.SIGTERM, _worker_sigterm)  # how the parent stops a run
     _WORKER["model"] = _load_model(model_dir, threads, provider)
     _WORKER["options"] = Options(**options_dict)
 
 
-def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], preview: Optional[Path],
+def _process(job: Job, fmt: str, force: bool, save_input: Path | None, preview: Path | None,
              model=None, options=None, progress_cb=None) -> dict:
     """Reconstruct one job and write its mesh; returns the JSON record (raises DisnError)."""
     from disn_cli import mesh as mesh_mod
@@ -231,8 +250,14 @@ def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], previe
         written = mesh_mod.write_mesh_atomic(result.mesh, job.output, fmt, force=force)
     else:
         data = mesh_mod.mesh_bytes(result.mesh, fmt)
-        sys.stdout.buffer.write(data)
-        sys.stdout.buffer.flush()
+        try:
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:  # e.g. > /dev/full: a clear error, and no second one at exit
+            _discard_stdout()
+            raise OutputError(f"<stdout>: cannot write the mesh ({exc.strerror or exc})") from None
         written = len(data)
     result.seconds["write"] = time.perf_counter() - t
     return {
@@ -245,12 +270,36 @@ def _process(job: Job, fmt: str, force: bool, save_input: Optional[Path], previe
     }
 
 
+def _discard_stdout() -> None:
+    """Point fd 1 at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
 def _process_in_worker(job, fmt, force, save_input=None, preview=None):
     try:
+        _WORKER["busy"] = True
         return _process(job, fmt, force, save_input, preview)
     except DisnError as exc:
         return {"input": job.name, "output": str(job.output), "status": "failed",
                 "error": str(exc), "exit_code": exc.exit_code}
+    except Interrupted:  # stopped by the parent: leave instead of taking the next job
+        os._exit(EXIT_SIGTERM)
+    finally:
+        _WORKER["busy"] = False
+
+
+def _stop_workers(pool) -> None:
+    """SIGTERM the pool's worker processes (each removes its temporary file and exits)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.terminate()
+        except (OSError, AttributeError, ValueError):
+            pass
 
 
 # --- commands ----------------------------------------------------------------------------------
@@ -259,32 +308,32 @@ def _process_in_worker(job, fmt, force, save_input=None, preview=None):
 def reconstruct(
     inputs: list[str] = typer.Argument(..., metavar="INPUT...", help="Image files, folders (recursive), or - for stdin."),
     output: str = typer.Option(..., "--output", "-o", help="Mesh file (.obj .ply .glb .stl .off), a folder, or - for stdout."),
-    format: Optional[str] = typer.Option(None, "--format", "-f", help="Mesh format for folders and stdout: obj, ply, glb, stl, off."),
+    format: str | None = typer.Option(None, "--format", "-f", help="Mesh format for folders and stdout: obj, ply, glb, stl, off."),
     force: bool = typer.Option(False, "--force", help="Overwrite existing outputs."),
     skip_existing: bool = typer.Option(False, "--skip-existing", help="In folder runs, skip inputs whose output exists."),
     resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
-    base_resolution: Optional[int] = typer.Option(
+    base_resolution: int | None = typer.Option(
         None, help="Cells per axis of the coarsest octree level (default: 32, at most --resolution)."),
     batch_points: int = typer.Option(32768, help="Points per SDF network call."),
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),
-    mask: Optional[Path] = typer.Option(None, help="Foreground mask image (white = object)."),
-    camera_file: Optional[Path] = typer.Option(None, "--camera", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
+    mask: Path | None = typer.Option(None, help="Foreground mask image (white = object)."),
+    camera_file: Path | None = typer.Option(None, "--camera", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
     foreground_ratio: float = typer.Option(0.8, help="Object size in the model image (longer side / image side)."),
     keep_framing: bool = typer.Option(False, "--keep-framing", help="Do not re-crop the object (renders with known framing)."),
     color: bool = typer.Option(True, "--color/--no-color", help="Vertex colours projected from the image."),
     min_part_ratio: float = typer.Option(0.0, help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3)."),
-    faces: Optional[int] = typer.Option(None, help="Simplify to about this many faces."),
+    faces: int | None = typer.Option(None, help="Simplify to about this many faces."),
     scale: float = typer.Option(1.0, help="Scale the mesh (object units: unit sphere)."),
-    save_input: Optional[Path] = typer.Option(None, help="Save the model's input image (PNG; a folder in folder runs)."),
-    preview: Optional[Path] = typer.Option(None, help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."),
-    views: Optional[list[str]] = typer.Option(None, "--views", help="Multi-view: more images of the same object (needs a multi-view model)."),
+    save_input: Path | None = typer.Option(None, help="Save the model's input image (PNG; a folder in folder runs)."),
+    preview: Path | None = typer.Option(None, help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."),
+    views: list[str] | None = typer.Option(None, "--views", help="Multi-view: more images of the same object (needs a multi-view model)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON line per input to stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads (0: all cores)."),
     provider: str = typer.Option("cpu", help="onnxruntime execution provider: cpu, cuda, coreml, dml."),
     jobs: int = typer.Option(1, help="Folder runs: images processed in parallel (processes)."),
-    model_dir: Optional[Path] = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
+    model_dir: Path | None = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
 ):
     """Reconstruct meshes from images: disn reconstruct chair.png -o chair.obj"""
@@ -342,7 +391,7 @@ def reconstruct(
                 continue
         todo.append(job)
 
-    def side_path(base: Optional[Path], job: Job, suffix: str) -> Optional[Path]:
+    def side_path(base: Path | None, job: Job, suffix: str) -> Path | None:
         if base is None:
             return None
         if not folder_mode:
@@ -355,19 +404,36 @@ def reconstruct(
         if jobs > 1 and len(todo) > 1:
             from concurrent.futures import ProcessPoolExecutor
 
-            with ProcessPoolExecutor(jobs, initializer=_worker_init,
-                                     initargs=(model_dir, model_threads(threads, jobs), provider, options.__dict__)) as pool:
+            def take(job, rec):
+                if rec["status"] == "failed":
+                    failed.append((job, rec["error"]))
+                    _error_line(rec["error"])
+                else:
+                    records.append(rec)
+                emit(rec)
+
+            pool = ProcessPoolExecutor(jobs, initializer=_worker_init,
+                                       initargs=(model_dir, model_threads(threads, jobs), provider, options.__dict__))
+            futures, consumed = [], 0
+            try:
                 futures = [pool.submit(_process_in_worker, job, fmt, force,
                                        side_path(save_input, job, "_input"),
                                        side_path(preview, job, "_preview")) for job in todo]
                 for job, fut in zip(todo, futures):
-                    rec = fut.result()
-                    if rec["status"] == "failed":
-                        failed.append((job, rec["error"]))
-                        _error_line(rec["error"])
-                    else:
-                        records.append(rec)
-                    emit(rec)
+                    take(job, fut.result())
+                    consumed += 1
+            except Interrupted:
+                # stop now: drop the queued jobs, stop the running ones (not wait for all)
+                for fut in futures:
+                    fut.cancel()
+                _stop_workers(pool)
+                pool.shutdown(wait=True, cancel_futures=True)
+                for job, fut in zip(todo[consumed:], futures[consumed:]):  # finished meanwhile
+                    if fut.done() and not fut.cancelled() and fut.exception() is None:
+                        take(job, fut.result())
+                raise
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
         else:
             progress = None
             if show_progress:
@@ -423,8 +489,10 @@ def _summary(console, records, skipped, failed, seconds):
     per = seconds / len(records) if records else 0.0
     table.add_row(str(len(records)), str(len(skipped)), str(len(failed)), f"{seconds:.1f}", f"{per:.2f}")
     console.print(table)
+    from rich.markup import escape
+
     for job, message in failed:
-        console.print(f"[red]failed[/] {message}", markup=True, highlight=False)
+        console.print(f"[red]failed[/] {escape(_one_line(message))}", markup=True, highlight=False)
 
 
 @app.command("camera")
@@ -432,8 +500,8 @@ def camera_cmd(
     image_path: str = typer.Argument(..., metavar="IMAGE", help="Image file or - for stdin."),
     foreground_ratio: float = typer.Option(0.8, help="Object size in the model image."),
     keep_framing: bool = typer.Option(False, "--keep-framing", help="Do not re-crop the object."),
-    mask: Optional[Path] = typer.Option(None, help="Foreground mask image."),
-    model_dir: Optional[Path] = typer.Option(None, "--model", help="Model folder."),
+    mask: Path | None = typer.Option(None, help="Foreground mask image."),
+    model_dir: Path | None = typer.Option(None, "--model", help="Model folder."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
 ):
@@ -496,7 +564,7 @@ def interpolate(
     format: str = typer.Option("obj", "--format", "-f"),
     resolution: int = typer.Option(128),
     force: bool = typer.Option(False, "--force"),
-    model_dir: Optional[Path] = typer.Option(None, "--model"),
+    model_dir: Path | None = typer.Option(None, "--model"),
     threads: int = typer.Option(0),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ):
@@ -533,7 +601,7 @@ def interpolate(
 
 
 @app.command()
-def info(model_dir: Optional[Path] = typer.Option(None, "--model")):
+def info(model_dir: Path | None = typer.Option(None, "--model")):
     """Models, versions and execution providers."""
     import onnxruntime as ort
 

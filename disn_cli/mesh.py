@@ -491,6 +491,8 @@ def _output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
         why = f"permission denied: cannot write in {parent}"
     elif code == errno.EROFS:
         why = f"{parent} is on a read-only file system"
+    elif code == errno.ENOENT and os.path.isdir(parent):  # e.g. /proc: no new files there
+        why = f"cannot create files in {parent}"
     elif code == errno.ENOENT:
         why = f"directory {parent} does not exist"
     elif code == errno.ENOTDIR:

@@ -200,6 +200,8 @@ def generate(out: Path, per_category: int, views: int, size_px: int, regime: str
 
     categories = list(categories or CATEGORIES)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob("*/.*.tmp*"):  # temp folders of a killed earlier run
+        shutil.rmtree(stale, ignore_errors=True)
     work = [(str(out), c, seed + i, views, size_px, regime, scheme, aux)
             for i in range(per_category) for c in categories]
     t0 = time.perf_counter()
@@ -217,9 +219,10 @@ def generate(out: Path, per_category: int, views: int, size_px: int, regime: str
 def preview(root: Path, output: Path, per_category: int = 6, view: int = 0) -> None:
     """Contact sheet: one row per category, the first ``per_category`` shapes' view ``view``."""
     rows = []
-    for category_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+    for category_dir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
         tiles = []
-        for shape_dir in sorted(category_dir.iterdir())[:per_category]:
+        shapes = sorted(p for p in category_dir.iterdir() if not p.name.startswith("."))
+        for shape_dir in shapes[:per_category]:
             f = shape_dir / "views" / f"{view:02d}.png"
             if f.exists():
                 im = Image.open(f).convert("RGBA")

@@ -37,7 +37,29 @@ def camera_errors(RT_pred: np.ndarray, RT_gt: np.ndarray, K: np.ndarray, points:
     return d3, d2
 
 
-def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options, gt_mesh, gt_surface) -> dict:
+def yaw_rotation(quarter_turns: int) -> np.ndarray:
+    """(3, 3) rotation by quarter_turns x 90 deg about +Y (the up axis)."""
+    a = np.pi / 2 * quarter_turns
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def best_yaw(pred_vertices, pred_faces, gt_vertices, gt_faces) -> np.ndarray:
+    """The GT vertices rotated by the quarter yaw turn closest (Chamfer) to the prediction.
+
+    For meshes whose "front" is not the category's canonical +X (real meshes from elsewhere)."""
+    pred = metrics.sample_surface(pred_vertices, pred_faces, 2048, 0)
+    best, best_cd = gt_vertices, np.inf
+    for k in range(4):
+        rotated = gt_vertices @ yaw_rotation(k).T
+        cd = metrics.chamfer_distance(pred, metrics.sample_surface(rotated, gt_faces, 2048, 0))
+        if cd < best_cd:
+            best, best_cd = rotated, cd
+    return best
+
+
+def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options, gt_mesh, gt_surface,
+                  yaw_align: bool = False) -> dict:
     rgb = load_view_image(shape_dir / record["files"]["rgba"])
     prepared = Prepared(shape_dir.name, rgb, np.ones(rgb.shape[:2], np.float32), None)
     RT_gt = np.asarray(record["RT"])
@@ -53,7 +75,10 @@ def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options,
             row[label] = None  # no surface: counted as a failure in the tables
             continue
         m = result.mesh
-        scores = metrics.evaluate_meshes(m.vertices, m.faces, gt_mesh.vertices, gt_mesh.faces)
+        gt_vertices = np.asarray(gt_mesh.vertices)
+        if yaw_align:
+            gt_vertices = best_yaw(m.vertices, m.faces, gt_vertices, np.asarray(gt_mesh.faces))
+        scores = metrics.evaluate_meshes(m.vertices, m.faces, gt_vertices, gt_mesh.faces)
         scores["seconds"] = time.perf_counter() - t
         scores["evaluations"] = result.evaluations
         row[label] = scores
@@ -109,6 +134,10 @@ def main(argv=None) -> int:
     parser.add_argument("--limit-per-category", type=int, default=0)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--title", default="")
+    parser.add_argument("--yaw-align", action="store_true",
+                        help="compare with the GT turned by the best of 4 quarter turns about +Y "
+                             "(for meshes not in the category's canonical frame)")
+    parser.add_argument("--by-shape", action="store_true", help="tables per shape instead of per category")
     args = parser.parse_args(argv)
     splits = json.loads((args.data / "splits.json").read_text())
     ids = sum(splits.values(), []) if args.split == "all" else splits[args.split]
@@ -127,7 +156,10 @@ def main(argv=None) -> int:
         surface = np.load(shape_dir / "eval.npz")["surface_points"][:CAMERA_POINTS].astype(np.float64)
         records = json.loads((shape_dir / "views.json").read_text())["views"][: args.views]
         for record in records:
-            rows.append(evaluate_view(model, shape_dir, record, options, gt, surface))
+            row = evaluate_view(model, shape_dir, record, options, gt, surface, args.yaw_align)
+            if args.by_shape:
+                row["category"] = shape_dir.name
+            rows.append(row)
         if (i + 1) % 10 == 0:
             print(f"{i + 1}/{len(ids)} shapes, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     summary = summarise(rows)

@@ -306,11 +306,15 @@ def _stop_workers(pool) -> None:
 
 @app.command()
 def reconstruct(
-    inputs: list[str] = typer.Argument(..., metavar="INPUT...", help="Image files, folders (recursive), or - for stdin."),
-    output: str = typer.Option(..., "--output", "-o", help="Mesh file (.obj .ply .glb .stl .off), a folder, or - for stdout."),
-    format: str | None = typer.Option(None, "--format", "-f", help="Mesh format for folders and stdout: obj, ply, glb, stl, off."),
+    inputs: list[str] = typer.Argument(..., metavar="INPUT...",
+        help="Image files, folders (recursive), or - for stdin."),
+    output: str = typer.Option(..., "--output", "-o",
+        help="Mesh file (.obj .ply .glb .stl .off), a folder, or - for stdout."),
+    format: str | None = typer.Option(None, "--format", "-f",
+        help="Mesh format for folders and stdout: obj, ply, glb, stl, off."),
     force: bool = typer.Option(False, "--force", help="Overwrite existing outputs."),
-    skip_existing: bool = typer.Option(False, "--skip-existing", help="In folder runs, skip inputs whose output exists."),
+    skip_existing: bool = typer.Option(False, "--skip-existing",
+        help="In folder runs, skip inputs whose output exists."),
     resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
     base_resolution: int | None = typer.Option(
         None, help="Cells per axis of the coarsest octree level (default: 32, at most --resolution)."),
@@ -318,16 +322,21 @@ def reconstruct(
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),
     mask: Path | None = typer.Option(None, help="Foreground mask image (white = object)."),
-    camera_file: Path | None = typer.Option(None, "--camera", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
+    camera_file: Path | None = typer.Option(None, "--camera",
+        help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
     foreground_ratio: float = typer.Option(0.8, help="Object size in the model image (longer side / image side)."),
-    keep_framing: bool = typer.Option(False, "--keep-framing", help="Do not re-crop the object (renders with known framing)."),
+    keep_framing: bool = typer.Option(False, "--keep-framing",
+        help="Do not re-crop the object (renders with known framing)."),
     color: bool = typer.Option(True, "--color/--no-color", help="Vertex colours projected from the image."),
-    min_part_ratio: float = typer.Option(0.0, help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3)."),
+    min_part_ratio: float = typer.Option(0.0,
+        help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3)."),
     faces: int | None = typer.Option(None, help="Simplify to about this many faces."),
     scale: float = typer.Option(1.0, help="Scale the mesh (object units: unit sphere)."),
     save_input: Path | None = typer.Option(None, help="Save the model's input image (PNG; a folder in folder runs)."),
-    preview: Path | None = typer.Option(None, help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."),
-    views: list[str] | None = typer.Option(None, "--views", help="Multi-view: more images of the same object (needs a multi-view model)."),
+    preview: Path | None = typer.Option(None,
+        help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."),
+    views: list[str] | None = typer.Option(None, "--views",
+        help="Multi-view: more images of the same object (needs a multi-view model)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON line per input to stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads (0: all cores)."),
@@ -444,7 +453,10 @@ def reconstruct(
                 progress.start()
             try:
                 for i, job in enumerate(todo):
-                    task = progress.add_task("", name=f"[{i + 1}/{len(todo)}] {Path(job.name).name}") if progress else None
+                    from rich.markup import escape
+
+                    label = escape(f"[{i + 1}/{len(todo)}] {_one_line(Path(job.name).name)}")
+                    task = progress.add_task("", name=label) if progress else None
                     try:
                         rec = _process(job, fmt, force, side_path(save_input, job, "_input"),
                                        side_path(preview, job, "_preview"), model, options,
@@ -465,7 +477,8 @@ def reconstruct(
                     progress.stop()
     except Interrupted as stop:
         exit_code = stop.code
-        console.print(f"[yellow]interrupted[/]: {len(records)} done, {len(todo) - len(records) - len(failed)} not started or stopped")
+        left = len(todo) - len(records) - len(failed)
+        console.print(f"[yellow]interrupted[/]: {len(records)} done, {left} not started or stopped")
     if folder_mode and not quiet:
         _summary(console, records, skipped, failed, time.perf_counter() - t_start)
     if exit_code:
@@ -491,7 +504,7 @@ def _summary(console, records, skipped, failed, seconds):
     console.print(table)
     from rich.markup import escape
 
-    for job, message in failed:
+    for _job, message in failed:
         console.print(f"[red]failed[/] {escape(_one_line(message))}", markup=True, highlight=False)
 
 

@@ -59,7 +59,7 @@ def best_yaw(pred_vertices, pred_faces, gt_vertices, gt_faces) -> np.ndarray:
 
 
 def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options, gt_mesh, gt_surface,
-                  yaw_align: bool = False) -> dict:
+                  yaw_align: bool = False, cameras: tuple[str, ...] = ("est", "gt")) -> dict:
     rgb = load_view_image(shape_dir / record["files"]["rgba"])
     prepared = Prepared(shape_dir.name, rgb, np.ones(rgb.shape[:2], np.float32), None)
     RT_gt = np.asarray(record["RT"])
@@ -68,6 +68,9 @@ def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options,
     RT_est = model.estimate_camera(rgb)
     row["d3d"], row["d2d_px"] = camera_errors(RT_est, RT_gt, model.K, gt_surface)
     for label, RT in (("est", RT_est), ("gt", RT_gt)):
+        if label not in cameras:
+            row[label] = "skipped"
+            continue
         t = time.perf_counter()
         try:
             result = reconstruct_prepared(model, prepared, options, RT=RT)
@@ -94,9 +97,11 @@ def summarise(rows: list[dict]) -> dict:
         entry = {"n": len(sel), "d2d_px": float(np.mean([r["d2d_px"] for r in sel])),
                  "d3d": float(np.mean([r["d3d"] for r in sel]))}
         for label in ("est", "gt"):
-            ok = [r[label] for r in sel if r.get(label)]
+            if all(r.get(label) == "skipped" for r in sel):
+                continue
+            ok = [r[label] for r in sel if isinstance(r.get(label), dict)]
             entry[label] = {
-                "failed": len(sel) - len(ok),
+                "failed": sum(r.get(label) is None for r in sel),
                 "cd_x1000": float(np.mean([s["cd_x1000"] for s in ok])) if ok else float("nan"),
                 "emd_x100": float(np.mean([s["emd_x100"] for s in ok])) if ok else float("nan"),
                 "iou_pct": float(np.mean([s["iou_pct"] for s in ok])) if ok else float("nan"),
@@ -114,6 +119,8 @@ def markdown(summary: dict, title: str) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for cat, e in summary.items():
         for label in ("est", "gt"):
+            if label not in e:
+                continue  # not evaluated
             s = e[label]
             f = [f"{s['fscore'][str(p)]:.3f}" for p in metrics.F_SCORE_THRESHOLDS_PCT]
             lines.append(f"| {cat} | {e['n']} | {label} | {s['cd_x1000']:.2f} | {s['emd_x100']:.2f} | "
@@ -138,15 +145,21 @@ def main(argv=None) -> int:
                         help="compare with the GT turned by the best of 4 quarter turns about +Y "
                              "(for meshes not in the category's canonical frame)")
     parser.add_argument("--by-shape", action="store_true", help="tables per shape instead of per category")
+    parser.add_argument("--cameras", nargs="+", default=["est", "gt"], choices=["est", "gt"],
+                        help="reconstruct with the estimated and/or the ground-truth camera")
+    parser.add_argument("--categories", nargs="*", default=None)
+    parser.add_argument("--threads", type=int, default=0, help="onnxruntime intra-op threads")
     args = parser.parse_args(argv)
     splits = json.loads((args.data / "splits.json").read_text())
     ids = sum(splits.values(), []) if args.split == "all" else splits[args.split]
+    if args.categories:
+        ids = [s for s in ids if s.split("/")[0] in args.categories]
     if args.limit_per_category:
         by_cat = {}
         for sid in ids:
             by_cat.setdefault(sid.split("/")[0], []).append(sid)
         ids = [s for v in by_cat.values() for s in v[: args.limit_per_category]]
-    model = Model(args.model)
+    model = Model(args.model, threads=args.threads)
     options = Options(resolution=args.resolution, color=False)
     rows = []
     t0 = time.perf_counter()
@@ -156,7 +169,8 @@ def main(argv=None) -> int:
         surface = np.load(shape_dir / "eval.npz")["surface_points"][:CAMERA_POINTS].astype(np.float64)
         records = json.loads((shape_dir / "views.json").read_text())["views"][: args.views]
         for record in records:
-            row = evaluate_view(model, shape_dir, record, options, gt, surface, args.yaw_align)
+            row = evaluate_view(model, shape_dir, record, options, gt, surface, args.yaw_align,
+                                tuple(args.cameras))
             if args.by_shape:
                 row["category"] = shape_dir.name
             rows.append(row)

@@ -69,3 +69,16 @@ def test_point_part_takes_any_batch_size(exported):
     whole = model.sdf(pts, model.K, RT, feats)
     parts = np.concatenate([model.sdf(pts[:7], model.K, RT, feats), model.sdf(pts[7:], model.K, RT, feats)])
     assert np.allclose(whole, parts, atol=1e-6)
+
+
+def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F811
+    from models.evaluate import main as evaluate_main
+
+    code = evaluate_main(["--data", str(tiny_dataset), "--split", "test", "--model", str(exported),
+                          "--out", str(tmp_path), "--resolution", "32"])
+    assert code == 0
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["meta"]["shapes"] == 2 and len(results["rows"]) == 2
+    row = results["rows"][0]
+    assert row["d2d_px"] >= 0 and "est" in row and "gt" in row
+    assert "| mean |" in (tmp_path / "results.md").read_text()

@@ -41,6 +41,18 @@ Refinement rule
     coarse grid: the corners of its unrefined cell share one sign, so the interpolated value has
     that sign too, the true sign of the field there.
 
+Child certification (``prune=True``, the default)
+    A refined cell's centre is evaluated first.  Each of its 8 children then has two exact
+    corners at the ends of a diagonal: the centre and one coarse corner.  Every point of a cube
+    of edge h is within sqrt(5)/2 h of one of two opposite corners, so a child whose two exact
+    corners both have |g| > safety_factor * sqrt(5)/2 * h, with one sign, holds no zero: it is
+    *certified*, its other nodes are not evaluated (their interpolated values get that sign
+    where they lack it) and it is not refined further.  Only the nodes of the remaining
+    (uncertain) children are evaluated, and only those children are tested for the next level.
+    This keeps the guarantee below (an edge with a sign change lies in uncertain children only,
+    whose corners are all exact) for about 35-40 % fewer evaluations on smooth surfaces
+    (bench/bench_octree.py).  ``prune=False`` evaluates every node of every child.
+
 Guarantee (for a field that is deterministic per point and Lipschitz <= safety_factor, in object
 units)
     the octree grid has the sign of the dense grid at EVERY node, and both endpoints of every edge
@@ -79,6 +91,7 @@ ProgressFn = Callable[[int, int, int, int], None]
 DEFAULT_SAFETY_FACTOR = 1.5
 
 _HALF_DIAGONAL = math.sqrt(3.0) / 2.0
+_TWO_CORNER_RADIUS = math.sqrt(5.0) / 2.0
 #: Refined cells handled per vectorised step when listing fine nodes (bounds temporary memory).
 _CELL_CHUNK = 1 << 16
 
@@ -166,16 +179,18 @@ class _Evaluator:
         self.sdf_seconds = 0.0
 
     def __call__(self, lin: np.ndarray | None, nodes: int, stride: int,
-                 level_index: int) -> np.ndarray:
+                 level_index: int, report: bool = True, offset: int = 0) -> np.ndarray:
         """(M,) int64 linear indices into a (nodes,)*3 level grid -> (M,) float32 sdf values.
 
         ``lin=None`` means every node in order (M = nodes**3, no index array is built).
-        Level node i is final node ``i * stride``.
+        Level node i is final node ``i * stride``.  Progress is reported as ``offset + done`` of
+        ``offset + M`` (``report=False``: not at all).
         """
         total = nodes ** 3 if lin is None else int(lin.size)
         out = np.empty(total, dtype=np.float32)
-        if total == 0 and self.progress is not None:
-            self.progress(level_index, self.levels, 0, 0)
+        progress = self.progress if report else None
+        if total == 0 and progress is not None:
+            progress(level_index, self.levels, offset, offset)
         for start in range(0, total, self.batch_points):
             if lin is None:
                 chunk = np.arange(start, min(start + self.batch_points, total), dtype=np.int64)
@@ -195,8 +210,8 @@ class _Evaluator:
                 raise ValueError(
                     f"sdf_fn returned {values.size} values for {chunk.size} points")
             out[start:start + chunk.size] = values
-            if self.progress is not None:
-                self.progress(level_index, self.levels, start + chunk.size, total)
+            if progress is not None:
+                progress(level_index, self.levels, offset + start + chunk.size, offset + total)
         return out
 
 
@@ -211,26 +226,26 @@ def _upsample(coarse: np.ndarray) -> np.ndarray:
     """(n, n, n) float32 node grid -> (2n-1,)*3 grid, trilinear at the new nodes.
 
     Midpoint averaging separably along z, then y, then x is exactly trilinear interpolation at
-    edge midpoints, face centres and cell centres (up to float32 rounding).
+    edge midpoints, face centres and cell centres (up to float32 rounding).  Every pass writes
+    straight into the result (each node once), with no intermediate grids.
     """
-    a = coarse
-    for axis in (2, 1, 0):
-        n = a.shape[axis]
-        shape = list(a.shape)
-        shape[axis] = 2 * n - 1
-        out = np.empty(shape, dtype=np.float32)
-        even = [slice(None)] * 3
-        odd = [slice(None)] * 3
-        lo = [slice(None)] * 3
-        hi = [slice(None)] * 3
-        even[axis], odd[axis] = slice(0, None, 2), slice(1, None, 2)
-        lo[axis], hi[axis] = slice(0, -1), slice(1, None)
-        out[tuple(even)] = a
-        v = out[tuple(odd)]
-        np.add(a[tuple(lo)], a[tuple(hi)], out=v)
-        v *= 0.5
-        a = out
-    return a
+    a = np.asarray(coarse, dtype=np.float32)
+    n = a.shape[0]
+    m = 2 * n - 1
+    out = np.empty((m, m, m), dtype=np.float32)
+    even = out[::2, ::2]  # even x, even y
+    even[:, :, ::2] = a
+    z = even[:, :, 1::2]
+    np.add(a[:, :, :-1], a[:, :, 1:], out=z)
+    z *= 0.5
+    even_x = out[::2]
+    y = even_x[:, 1::2]
+    np.add(even_x[:, :-2:2], even_x[:, 2::2], out=y)
+    y *= 0.5
+    x = out[1::2]
+    np.add(out[:-2:2], out[2::2], out=x)
+    x *= 0.5
+    return out
 
 
 def _offsets(nodes: int, steps: tuple[int, ...], skip_all_even: bool = False) -> np.ndarray:
@@ -264,6 +279,81 @@ def _children(cells_lin: np.ndarray, cells: int) -> np.ndarray:
     return (first[:, None] + _offsets(fine, (0, 1))[None, :]).reshape(-1)
 
 
+def certification_margin(level_resolution: int, safety_factor: float = DEFAULT_SAFETY_FACTOR) -> float:
+    """Object-unit margin for certifying a cell of a grid with ``level_resolution`` cells per
+    axis from two opposite corners: ``safety_factor * sqrt(5)/2 * h``.
+
+    Every point of a cube of edge h is within sqrt(5)/2 h of one of two opposite corners, so when
+    both of them have |sdf - level| above this margin (with one sign), the closed cell holds no
+    zero of a field whose Lipschitz constant is at most ``safety_factor``.
+    """
+    h = 2.0 * conventions.GRID_HALF_EXTENT / level_resolution
+    return safety_factor * _TWO_CORNER_RADIUS * h
+
+
+def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int, level_index: int,
+                  evaluator: _Evaluator, level32: np.float32, margin: np.float32 | float,
+                  want_candidates: bool) -> tuple[np.ndarray, int, np.ndarray | None, int]:
+    """One finer level with child certification.
+
+    grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells.  Returns
+    (the (cells + 1)^3 grid, points evaluated, the uncertain children (this level's cells that
+    the refinement test sees; None unless ``want_candidates``), number of certified children).
+    """
+    nodes = cells + 1
+    coarse_cells = cells // 2
+    grid = _upsample(grid)
+    flat = grid.reshape(-1)
+    margin = np.float32(margin)
+    # step 1: the centre of every refined cell (odd, odd, odd node)
+    centre = _corner_lin(refined, coarse_cells, 2) + ((nodes + 1) * nodes + 1)
+    flat[centre] = evaluator(centre, nodes, stride, level_index, report=False)
+    n_centres = int(centre.size)
+    # step 2: child (a, b, c) of a refined cell has its lowest node at base + low[a, b, c] and the
+    # exact corners centre and base + 2 low[a, b, c] at the two ends of a diagonal
+    low = _offsets(nodes, (0, 1))
+    need = np.zeros(nodes ** 3, dtype=bool)
+    uncertain_parts = []
+    n_certified = 0
+    for start in range(0, refined.size, _CELL_CHUNK):
+        base = _corner_lin(refined[start:start + _CELL_CHUNK], coarse_cells, 2)
+        g_centre = flat[base + ((nodes + 1) * nodes + 1)] - level32
+        g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
+        outside = (g_centre[:, None] > margin) & (g_corner > margin)
+        inside = (g_centre[:, None] < -margin) & (g_corner < -margin)
+        certified = outside | inside
+        child_low = base[:, None] + low[None, :]
+        # certified children: no zero in the closed cell, so every node of it has the sign of
+        # its exact corners; give that sign to interpolated values that lack it (values, not
+        # signs, are kept otherwise: they feed the interpolation of finer levels)
+        cert_low = child_low[certified]
+        if cert_low.size:
+            sign = np.where(outside[certified], np.float32(1), np.float32(-1))
+            idx = (cert_low[:, None] + low[None, :]).reshape(-1)
+            s8 = np.repeat(sign, 8)
+            v = flat[idx] - level32
+            wrong = v * s8 <= 0
+            if wrong.any():
+                flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), margin)
+        n_certified += int(cert_low.size)
+        unc = ~certified
+        need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
+        if want_candidates:
+            first = _children(refined[start:start + _CELL_CHUNK], coarse_cells).reshape(-1, 8)
+            uncertain_parts.append(first[unc])
+    # exact already: the coarse nodes (even, even, even) and the centres (odd, odd, odd) - every
+    # child has exactly one of each as a corner
+    cube = need.reshape(nodes, nodes, nodes)
+    cube[::2, ::2, ::2] = False
+    cube[1::2, 1::2, 1::2] = False
+    lin = np.flatnonzero(need)
+    del need, cube
+    flat[lin] = evaluator(lin, nodes, stride, level_index, offset=n_centres)
+    candidates = np.concatenate(uncertain_parts) if want_candidates and uncertain_parts else (
+        np.empty(0, dtype=np.int64) if want_candidates else None)
+    return grid, n_centres + int(lin.size), candidates, n_certified
+
+
 def evaluate_grid(
     sdf_fn: SdfFn,
     resolution: int = 256,
@@ -272,6 +362,7 @@ def evaluate_grid(
     level: float = 0.0,
     safety_factor: float = DEFAULT_SAFETY_FACTOR,
     progress: ProgressFn | None = None,
+    prune: bool = True,
 ) -> tuple[np.ndarray, OctreeStats]:
     """SDF on the reconstruction grid, evaluated coarse to fine where the surface can be.
 
@@ -283,7 +374,10 @@ def evaluate_grid(
     level: iso level that marching cubes will extract; refinement is on |sdf - level|.
     safety_factor: margin multiplier, i.e. the largest Lipschitz constant of sdf_fn for which the
         result matches :func:`evaluate_dense` in sign everywhere (see the module docstring).
-    progress: optional ``progress(level_index, levels, done, total)`` after each batch.
+    progress: optional ``progress(level_index, levels, done, total)`` after each batch (with
+        ``prune``, from the second step of a level on; ``total`` is then the level's count).
+    prune: certify children of refined cells from their centre and corner first (see the module
+        docstring); False evaluates every node of every child (the plain octree, for comparison).
 
     Returns (grid, stats): grid is (resolution+1,)*3 float32 indexed [ix, iy, iz], exact sdf_fn
     values at evaluated nodes and trilinear interpolation of the coarser level elsewhere.
@@ -304,11 +398,18 @@ def evaluate_grid(
         sdf0 = evaluator.sdf_seconds
         nodes = cells + 1
         stride = resolution // cells
+        n_certified = 0
         if li == 0:
             grid = evaluator(None, nodes, stride, li).reshape(nodes, nodes, nodes)
             evaluated = nodes ** 3
             n_candidates = cells ** 3
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
+        elif prune:
+            grid, evaluated, candidates, n_certified = _refine_level(
+                grid, refined, cells, stride, li, evaluator, level32,
+                certification_margin(cells, safety_factor) * (1.0 + 1e-6),
+                want_candidates=li + 1 < len(levels))
+            n_candidates = 8 * int(refined.size)
         else:
             # Nodes of the children of refined cells, less the coarse nodes (exact, reused).
             need = np.zeros(nodes ** 3, dtype=bool)
@@ -331,13 +432,17 @@ def evaluate_grid(
             # (8, K) corner values of the candidate cells, all exact.  With lo/hi the min/max of
             # sdf - level over the corners, min |sdf - level| <= margin or a sign change is
             # exactly lo <= margin and hi >= -margin.
-            corners = grid.reshape(-1)[
-                _offsets(nodes, (0, 1))[:, None] + _corner_lin(candidates, cells, 1)[None, :]]
             margin = np.float32(refinement_margin(cells, safety_factor) * (1.0 + 1e-6))
-            lo = corners.min(axis=0) - level32
-            hi = corners.max(axis=0) - level32
-            del corners
-            refined = candidates[(lo <= margin) & (hi >= -margin)]
+            flat = grid.reshape(-1)
+            corner_off = _offsets(nodes, (0, 1))
+            keep = np.empty(candidates.size, dtype=bool)
+            for start in range(0, candidates.size, _CELL_CHUNK):  # bounded temporaries
+                part = candidates[start:start + _CELL_CHUNK]
+                corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
+                lo = corners.min(axis=1) - level32
+                hi = corners.max(axis=1) - level32
+                keep[start:start + part.size] = (lo <= margin) & (hi >= -margin)
+            refined = candidates[keep]
 
         stats.evaluated_points += evaluated
         stats.per_level.append({
@@ -345,6 +450,7 @@ def evaluate_grid(
             "nodes": nodes,
             "evaluated": evaluated,
             "candidate_cells": n_candidates,
+            "certified_cells": n_certified,
             "refined_cells": int(refined.size),
             "seconds": time.perf_counter() - t0,
             "sdf_seconds": evaluator.sdf_seconds - sdf0,

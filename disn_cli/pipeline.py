@@ -2,7 +2,8 @@
 grid -> marching cubes -> cleanup -> colours.  The CLI commands are thin wrappers around this.
 
 Each stage is one call with documented shapes and frames; ``Result.seconds`` records the wall
-time of each (load, preprocess, pose, encoder, octree, marching_cubes, cleanup, colors).
+time of each (load, preprocess, pose, encoder, octree, marching_cubes, cleanup, colors), and
+``octree_level_<cells>`` the octree's levels (parts of "octree", coarse to fine).
 """
 
 from __future__ import annotations
@@ -93,15 +94,23 @@ class Result:
                 "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT}
 
 
-def prepare(source, name: str, options: Options, size_px: int) -> Prepared:
-    """Load, find the object, crop/recentre/resize onto the training background."""
+def prepare(source, name: str, options: Options, size_px: int, seconds: dict | None = None) -> Prepared:
+    """Load, find the object, crop/recentre/resize onto the training background.
+
+    ``seconds``: when given, receives the wall time of "load" (decode) and "preprocess" (mask,
+    crop, resize)."""
+    t = time.perf_counter()
     loaded = image.load_image(source, name=name)
+    t_loaded = time.perf_counter()
     mask = None
     if options.mask_path is not None:
         mask = image.load_mask(options.mask_path, loaded.shape)
     mask = image.foreground_mask(loaded, mask)
     ratio = None if options.camera_path is not None else options.foreground_ratio
     rgb, model_mask, framing = image.prepare_model_input(loaded, mask, ratio, size_px)
+    if seconds is not None:
+        seconds["load"] = t_loaded - t
+        seconds["preprocess"] = time.perf_counter() - t_loaded
     return Prepared(name, rgb, model_mask, framing)
 
 
@@ -170,6 +179,9 @@ def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
             sdf_fn, options.resolution, options.base_resolution, options.batch_points,
             level=options.level, safety_factor=options.safety_factor, progress=progress)
     seconds["octree"] = time.perf_counter() - t
+    # the octree's levels, parts of "octree" (coarse to fine, keyed by cells per axis)
+    for lv in stats.per_level:
+        seconds[f"octree_level_{lv['level_resolution']}"] = lv["seconds"]
     t = time.perf_counter()
     surface = mesh.extract_surface(grid, options.level)
     seconds["marching_cubes"] = time.perf_counter() - t
@@ -191,9 +203,8 @@ def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
 
 def reconstruct(model: Model, source, name: str, options: Options, progress=None) -> Result:
     """Image file/bytes -> Result (mesh in the object frame, camera, counts, stage timings)."""
-    t = time.perf_counter()
-    prepared = prepare(source, name, options, model.image_size_px)
-    load_s = time.perf_counter() - t
+    first: dict = {}
+    prepared = prepare(source, name, options, model.image_size_px, seconds=first)
     result = reconstruct_prepared(model, prepared, options, progress)
-    result.seconds = {"load_preprocess": load_s, **result.seconds}
+    result.seconds = {**first, **result.seconds}
     return result

@@ -85,7 +85,12 @@ class ImageFeatures:
 class Model:
     """The three ONNX sessions of a model directory, created once and reused."""
 
-    def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu"):
+    def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu",
+                 spinning: bool = False):
+        """``threads``: intra-op threads (0: onnxruntime's default, the physical cores).
+        ``spinning``: let idle intra-op threads busy-wait for the next operator (onnxruntime's
+        default); off here, as the point part's operators are long and the numpy work between
+        calls (and any other process) then gets the cores (see docs/PERFORMANCE.md)."""
         import onnxruntime as ort
 
         self.directory = Path(directory) if directory else DEFAULT_MODEL_DIR
@@ -103,6 +108,8 @@ class Model:
             options.intra_op_num_threads = threads
         options.inter_op_num_threads = 1
         options.log_severity_level = 3
+        if not spinning:
+            options.add_session_config_entry("session.intra_op.allow_spinning", "0")
         self.sessions = {}
         for file in MODEL_FILES:
             try:
@@ -146,5 +153,31 @@ class Model:
         return self.sessions["sdf_points.onnx"].run(None, feeds)[0]
 
     def sdf_function(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures):
-        """A callable points (N, 3) -> (N,) SDF with the camera and features bound (for the octree)."""
-        return lambda points: self.sdf(points, K, RT, features)
+        """A callable points (N, 3) -> (N,) SDF with the camera and features bound (for the octree).
+
+        The per-image inputs (camera, feature maps) are bound to the session once (onnxruntime
+        IO binding) and each call writes into a fresh output array, which saves converting the
+        feature maps on every call (~10 ms per call for the slim model).  Falls back to
+        :meth:`sdf` when the model's output is not one value per point.  Not re-entrant: use one
+        callable per thread.
+        """
+        session = self.sessions["sdf_points.onnx"]
+        output = session.get_outputs()[0]
+        if len(output.shape) != 1 or "CPUExecutionProvider" != session.get_providers()[0]:
+            return lambda points: self.sdf(points, K, RT, features)
+        fixed = [np.asarray(K, dtype=np.float32)[None], np.asarray(RT, dtype=np.float32)[None], *features.arrays]
+        fixed = [np.ascontiguousarray(a, dtype=np.float32) for a in fixed]
+        binding = session.io_binding()
+        for name, value in zip(self._point_inputs[1:], fixed):
+            binding.bind_cpu_input(name, value)
+        points_name = self._point_inputs[0]
+
+        def sdf_fn(points: np.ndarray, _keep=fixed) -> np.ndarray:  # _keep: bound arrays stay alive
+            pts = np.ascontiguousarray(points, dtype=np.float32)
+            out = np.empty(len(pts), dtype=np.float32)
+            binding.bind_cpu_input(points_name, pts)
+            binding.bind_output(output.name, "cpu", 0, np.float32, [len(pts)], out.ctypes.data)
+            session.run_with_iobinding(binding)
+            return out
+
+        return sdf_fn

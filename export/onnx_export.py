@@ -20,6 +20,7 @@ from pathlib import Path
 
 import onnx
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from disn_cli import conventions as cv
@@ -47,19 +48,54 @@ class SDFImagePart(nn.Module):
 
     def forward(self, image):
         global_term, maps = self.net.projected_image_features(image)
+        if maps is None:  # the 'global' variant has no local stream: placeholder maps keep one interface
+            maps = [torch.zeros(1, 1, 1, 1)] * N_MAPS
         return (global_term, *maps)
 
 
 class SDFPointPart(nn.Module):
-    """points (N, 3) + camera + image part outputs -> (N,) metric SDF."""
+    """points (N, 3) + camera + image part outputs -> (N,) metric SDF.
+
+    The fast form written for onnxruntime (measured in bench/bench_decoder.py): 2-D (N, C)
+    activations so that every MatMul + bias + ReLU fuses into one Gemm, and a (1, 1, N, 2)
+    sampling grid whose GridSample output (1, H, 1, N) is reshaped (free) rather than sliced
+    (a slice on the last axis is an element-by-element copy).  Same parameters and outputs as
+    SDFNet.decode_fast (tests/test_export.py checks against torch's plain form).
+    """
 
     def __init__(self, net: SDFNet):
         super().__init__()
         self.net = net
 
+    @staticmethod
+    def _stream(stream, points, feature_term):
+        p = stream.point_mlp(points)
+        h = F.linear(p, stream.first.weight[:, : stream.point_dim], stream.first.bias) + feature_term
+        return stream.rest(F.relu(h))
+
     def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
-        out = self.net.decode_fast(global_term, [map0, map1, map2, map3, map4], K, RT, points[None])
-        return SDFNet.to_sdf(out, self.net.config.variant)[0]
+        net = self.net
+        variant = net.config.variant
+        global_row = global_term.reshape(1, -1)
+        out = 0
+        if net.uses_local:
+            cam = points @ RT[0, :, :3].t() + RT[0, :, 3]
+            uvw = cam @ K[0].t()
+            uv = uvw[:, :2] / uvw[:, 2:3].clamp(min=1e-6)
+            grid = (uv * (2.0 / float(net.config.image_size_px)) - 1.0).clamp(-1.0, 1.0).reshape(1, 1, -1, 2)
+            local = 0
+            for m in (map0, map1, map2, map3, map4):
+                local = local + F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
+            local = local.t()
+        if variant in ("two-stream", "binary", "global"):
+            out = out + self._stream(net.global_stream, points, global_row)
+        if variant in ("two-stream", "binary"):
+            out = out + self._stream(net.local_stream, points, local)
+        if variant == "one-stream":
+            out = self._stream(net.local_stream, points, global_row + local)
+        if variant == "binary":
+            return out[:, 1] - out[:, 0]
+        return out.reshape(-1) / cv.SDF_SCALE
 
 
 def _export(module, args, path: Path, input_names, output_names, dynamic_axes) -> None:

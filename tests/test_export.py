@@ -82,3 +82,29 @@ def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F81
     row = results["rows"][0]
     assert row["d2d_px"] >= 0 and "est" in row and "gt" in row
     assert "| mean |" in (tmp_path / "results.md").read_text()
+
+
+@pytest.mark.parametrize("variant", ["two-stream", "one-stream", "global", "binary"])
+def test_point_part_matches_plain_form_for_every_variant(variant, tmp_path):
+    from export.onnx_export import SDFImagePart, SDFPointPart, _export
+    from models.networks import EncoderConfig, SDFConfig, SDFNet
+
+    torch.manual_seed(3)
+    enc = EncoderConfig(width=0.125, input_size_px=137, global_dim=32, global_pool_px=2)
+    net = SDFNet(SDFConfig(variant=variant, encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))).eval()
+    image = torch.rand(1, 3, 137, 137)
+    K = torch.tensor(cv.intrinsics(137), dtype=torch.float32)[None]
+    from disn_cli import camera
+
+    RT = torch.tensor(camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)[1], dtype=torch.float32)[None]
+    points = torch.rand(700, 3) * 2 - 1
+    with torch.no_grad():
+        feats = SDFImagePart(net)(image)
+        names = ["points", "K", "RT", "global_term"] + [f"map{i}" for i in range(5)]
+        _export(SDFPointPart(net), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
+                {"points": {0: "n"}, "sdf": {0: "n"}})
+        ref = SDFNet.to_sdf(net(image, K, RT, points[None], fast=False), variant)[0].numpy()
+    sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
+    got = sess.run(None, dict(zip(names, [points.numpy(), K.numpy(), RT.numpy(), *[f.numpy() for f in feats]])))[0]
+    assert got.shape == (700,)
+    assert np.abs(got - ref).max() <= 1e-4

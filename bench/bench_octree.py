@@ -1,0 +1,241 @@
+"""Octree vs dense on the same network and image: points evaluated, wall time, and how close the
+meshes are (identical arrays, volume IoU, Chamfer), thin parts included.
+
+Fields: the analytic sphere / torus / plate models (export/analytic.py: real onnxruntime
+sessions, exact SDFs; the plate is 0.024 thick, about 3 cells at 256 and under one at the base
+level 32), and the model under test on the bundled examples (default: the shipped
+disn_cli/weights when present, else /tmp/slim_random_model - whose random field is not
+surface-like, so its octree refines nearly everything).
+
+Methods: "octree" (the default: child certification), "octree-plain" (prune=False: every node
+of every child of a refined cell, the previous behaviour) and "dense".
+
+    python bench/bench_octree.py                      # analytic 128 + 256, model at 128 + 256
+    python bench/bench_octree.py --quick              # analytic, model at 128 on one image
+    python bench/bench_octree.py --model DIR --images examples/chair.png --resolutions 256
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import machine, table  # noqa: E402
+from bench.timing import bench_images, default_model, load_note, short  # noqa: E402
+
+
+def compare(ref, other) -> dict:
+    """Closeness of two meshes (Mesh objects or None when a grid held no surface)."""
+    from disn_cli import metrics
+
+    if ref is None or other is None:
+        return {"identical": ref is None and other is None, "iou": float("nan"), "cd": float("nan")}
+    identical = (
+        ref.vertices.shape == other.vertices.shape
+        and ref.faces.shape == other.faces.shape
+        and np.array_equal(ref.vertices, other.vertices)
+        and np.array_equal(ref.faces, other.faces)
+    )
+    if identical:
+        return {"identical": True, "iou": 1.0, "cd": 0.0}
+    iou = metrics.volume_iou((ref.vertices, ref.faces), (other.vertices, other.faces))
+    pa = metrics.sample_surface(ref.vertices, ref.faces, 10000, 0)
+    pb = metrics.sample_surface(other.vertices, other.faces, 10000, 0)
+    return {"identical": False, "iou": iou, "cd": 1000.0 * metrics.chamfer_distance(pa, pb)}
+
+
+def surface(grid):
+    from disn_cli import mesh
+    from disn_cli.errors import MeshError
+
+    try:
+        return mesh.extract_surface(grid, 0.0)
+    except MeshError:
+        return None
+
+
+def parts(m) -> int | str:
+    from disn_cli import mesh
+
+    if m is None:
+        return 0
+    return int(np.unique(mesh.face_components(m)).size)
+
+
+def run_field(
+    label: str, image: str, sdf_fn, resolutions, batch: int, dense_max: int, safety: float, repeats: int
+) -> list[list]:
+    from disn_cli import octree
+
+    rows = []
+    for res in resolutions:
+        results = {}
+        methods = [("octree", dict(prune=True)), ("octree-plain", dict(prune=False))]
+        if res <= dense_max:
+            methods.append(("dense", None))
+        for name, kw in methods:
+            times = []
+            for _ in range(repeats if name != "dense" else 1):
+                t = time.perf_counter()
+                if kw is None:
+                    grid, stats = octree.evaluate_dense(sdf_fn, res, batch)
+                else:
+                    grid, stats = octree.evaluate_grid(sdf_fn, res, 32, batch, safety_factor=safety, **kw)
+                times.append(time.perf_counter() - t)
+            results[name] = (float(np.median(times)), stats, surface(grid))
+            del grid
+        ref_name = "dense" if "dense" in results else "octree-plain"
+        ref_sec, ref_stats, ref_mesh = results[ref_name]
+        for name, (sec, stats, m) in results.items():
+            c = compare(ref_mesh, m)
+            rows.append(
+                [
+                    label,
+                    image,
+                    res,
+                    name,
+                    stats.evaluated_points,
+                    f"{stats.dense_points / stats.evaluated_points:.1f}x",
+                    sec,
+                    f"{results['dense'][0] / sec:.1f}x" if "dense" in results else "-",
+                    f"{stats.bookkeeping_seconds:.3f}",
+                    "yes" if c["identical"] else "no",
+                    f"{c['iou']:.4f}",
+                    f"{c['cd']:.4f}",
+                    parts(m),
+                    m.n_faces if m is not None else 0,
+                ]
+            )
+        print(f"  done: {label} {image} {res}", file=sys.stderr)
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--model", type=Path, default=None, help="model under test (default: shipped, else slim random)"
+    )
+    parser.add_argument("--images", type=Path, nargs="*", default=None, help="inputs for the model (default: examples)")
+    parser.add_argument("--max-images", type=int, default=2, help="at most this many model inputs (dense 256 is slow)")
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
+    parser.add_argument("--dense-max", type=int, default=256, help="largest resolution evaluated densely for the model")
+    parser.add_argument("--batch-points", type=int, default=32768)
+    parser.add_argument("--safety", type=float, default=1.5, help="octree safety factor")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats of the analytic octree runs (median)")
+    parser.add_argument("--no-analytic", action="store_true")
+    parser.add_argument(
+        "--runtime-options",
+        action="store_true",
+        help="also time the model's octree with spinning on/off and IO binding on/off",
+    )
+    parser.add_argument("--quick", action="store_true", help="model at 128 only, one image")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.max_images = 1
+        model_res = [128]
+    else:
+        model_res = args.resolutions
+
+    from disn_cli import octree, pipeline
+    from disn_cli.runtime import Model
+    from export.analytic import make_analytic_model
+
+    rows = []
+    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_octree_"))
+    if not args.no_analytic:
+        for shape in ("sphere", "torus", "plate"):
+            m = Model(make_analytic_model(tmp / shape, shape))
+            blank = np.zeros((m.image_size_px, m.image_size_px, 3), np.float32)
+            fn = m.sdf_function(m.K, m.estimate_camera(blank), m.encode(blank))
+            rows += run_field(
+                f"analytic {shape}", "-", fn, args.resolutions, args.batch_points, 10**9, args.safety, args.repeats
+            )
+
+    model_dir = args.model or default_model()
+    images = args.images if args.images else bench_images(shared=False)
+    images = images[: args.max_images]
+    model = Model(model_dir)
+    options = pipeline.Options()
+    for path in images:
+        prepared = pipeline.prepare(path, str(path), options, model.image_size_px)
+        RT = model.estimate_camera(prepared.model_rgb)
+        fn = model.sdf_function(model.K, RT, model.encode(prepared.model_rgb))
+        rows += run_field(
+            short(model_dir), short(path), fn, model_res, args.batch_points, args.dense_max, args.safety, 1
+        )
+
+    runtime_rows = []
+    if args.runtime_options and images:
+        # the runtime's session choices on the real octree (numpy work between calls included)
+        from bench.timing import interleaved, median
+
+        prepared = pipeline.prepare(images[0], str(images[0]), options, model.image_size_px)
+        fns = {}
+        for spinning in (False, True):
+            m = Model(model_dir, spinning=spinning)
+            RT = m.estimate_camera(prepared.model_rgb)
+            feats = m.encode(prepared.model_rgb)
+            fns[(spinning, True)] = m.sdf_function(m.K, RT, feats)
+            fns[(spinning, False)] = lambda p, m=m, RT=RT, feats=feats: m.sdf(p, m.K, RT, feats)
+        res = model_res[0]
+        times = interleaved(
+            {k: (lambda fn=fn: octree.evaluate_grid(fn, res, 32, args.batch_points)) for k, fn in fns.items()},
+            rounds=2,
+            warmup=0,
+        )
+        for (spinning, bound), t in times.items():
+            runtime_rows.append(
+                [
+                    short(images[0]),
+                    res,
+                    "on" if spinning else "off (default)",
+                    "yes (default)" if bound else "no",
+                    median(t),
+                ]
+            )
+
+    print(f"Machine: {machine()}; {load_note()}")
+    print(
+        f"Octree base 32 cells, safety factor {args.safety}, {args.batch_points} points per call; "
+        "'vs dense' compares with the dense grid of the same field (else with octree-plain).\n"
+    )
+    print(
+        table(
+            [
+                "field",
+                "image",
+                "cells",
+                "method",
+                "evaluated",
+                "fewer than dense",
+                "seconds",
+                "less time than dense",
+                "bookkeeping s",
+                "identical mesh",
+                "volume IoU",
+                "CD x1000",
+                "parts",
+                "faces",
+            ],
+            rows,
+        )
+    )
+    if runtime_rows:
+        print("\n### Runtime options on the model's octree (interleaved, median of 2)\n")
+        print(
+            table(["image", "cells", "intra-op spinning", "IO binding (sdf_function)", "octree seconds"], runtime_rows)
+        )
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,228 @@
+"""End to end: ``disn reconstruct`` as a process, median of several runs per image, at each
+resolution, with the time split by stage (--json's stage_seconds) and the process overhead
+(wall minus the in-process seconds: interpreter start, imports, model load and checks); then peak
+RSS at larger resolutions.
+
+Inputs: examples/*.png, *.jpg and, when present, ../shared/data/shapenet_renderings/*/*.png and
+../shared/data/photos/*/*.{png,jpg}.  Model: --model (default: the shipped disn_cli/weights when
+present, else /tmp/slim_random_model - random weights refine nearly the whole grid, so its
+octree counts and times are a worst case, not the shipped behaviour).
+
+    python bench/bench_reconstruct.py                       # 128 + 256, 3 runs, all inputs
+    python bench/bench_reconstruct.py --quick               # 128, 1 run, 2 inputs, no memory table
+    python bench/bench_reconstruct.py --memory 256 512 --memory-model /tmp/sphere_model
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import machine, table  # noqa: E402
+from bench.timing import (  # noqa: E402
+    bench_images,
+    default_model,
+    disn_command,
+    load_note,
+    run_measured,
+    short,
+    time_bin,
+)
+
+STAGES = ("load", "preprocess", "pose", "encoder", "octree", "marching_cubes", "cleanup", "colors", "write")
+
+
+def reconstruct_once(image: Path, out: Path, model: Path, resolution: int, fmt: str, extra: list[str]):
+    cmd = [
+        *disn_command(),
+        "reconstruct",
+        str(image),
+        "-o",
+        str(out),
+        "--force",
+        "--json",
+        "-q",
+        "--resolution",
+        str(resolution),
+        "--model",
+        str(model),
+        *extra,
+    ]
+    proc, wall, rss = run_measured(cmd)
+    if proc.returncode != 0:
+        return (
+            None,
+            wall,
+            rss,
+            proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}",
+        )
+    rec = json.loads(proc.stdout.strip().splitlines()[-1])
+    return rec, wall, rss, None
+
+
+def in_process_overhead(model: Path) -> dict:
+    """Seconds of the pieces of the process overhead, measured in fresh interpreters."""
+    import subprocess
+
+    code = (
+        "import time; t0 = time.perf_counter(); import disn_cli.app, disn_cli.pipeline; t1 = time.perf_counter(); "
+        f"from disn_cli.runtime import Model; m = Model({str(model)!r}); t2 = time.perf_counter(); "
+        "print(t1 - t0, t2 - t1)"
+    )
+    imports, loads, starts = [], [], []
+    for _ in range(3):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        starts.append(time.perf_counter() - t)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+        imports.append(float(out[0]))
+        loads.append(float(out[1]))
+    return {
+        "interpreter start": float(np.median(starts)),
+        "imports": float(np.median(imports)),
+        "model load + sha256 + sessions": float(np.median(loads)),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--model", type=Path, default=None)
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
+    parser.add_argument("--runs", type=int, default=3, help="runs per image and resolution (median)")
+    parser.add_argument("--max-images", type=int, default=0, help="0: all inputs")
+    parser.add_argument("--format", default="obj")
+    parser.add_argument("--memory", type=int, nargs="*", default=[256, 512], help="resolutions for the peak-RSS table")
+    parser.add_argument(
+        "--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)"
+    )
+    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.resolutions, args.runs, args.max_images, args.memory = [128], 1, 2, []
+    model = args.model or default_model()
+    images = bench_images(limit=args.max_images or None)
+    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
+
+    per_image, per_res = [], {}
+    for res in args.resolutions:
+        for image in images:
+            walls, recs, rss_all, error = [], [], [], None
+            for _ in range(args.runs):
+                rec, wall, rss, error = reconstruct_once(
+                    image, tmp / f"out.{args.format}", model, res, args.format, args.extra
+                )
+                if rec is None:
+                    break
+                walls.append(wall)
+                recs.append(rec)
+                rss_all.append(rss)
+            if not recs:
+                per_image.append([res, short(image), "failed", error, "", "", "", ""])
+                continue
+            k = int(np.argsort(walls)[len(walls) // 2])  # the median run, stages from that run
+            rec = recs[k]
+            wall = walls[k]
+            stages = rec["stage_seconds"]
+            overhead = wall - rec["seconds"]
+            row = {"wall": wall, "overhead": overhead, **{s: stages.get(s, 0.0) for s in STAGES}}
+            for key, v in stages.items():
+                if key.startswith("octree_level_"):
+                    row[key] = v
+            per_res.setdefault(res, []).append(row)
+            per_image.append(
+                [
+                    res,
+                    short(image),
+                    f"{wall:.2f}",
+                    f"{overhead:.2f}",
+                    f"{stages.get('octree', 0):.2f}",
+                    rec["evaluations"],
+                    f"{rec['dense_evaluations'] / rec['evaluations']:.1f}x",
+                    rec["faces"],
+                    f"{max(rss_all) / 1024:.0f}",
+                ]
+            )
+            print(f"  done: {res} {short(image)} {wall:.2f}s", file=sys.stderr)
+
+    launcher = " ".join(Path(c).name for c in disn_command())
+    print(f"Machine: {machine()}; {load_note()}")
+    print(
+        f"Model: {short(model)}; command: {launcher} reconstruct IMAGE -o out.{args.format} "
+        f"--json -q --resolution R {' '.join(args.extra)}; median of {args.runs} runs\n"
+    )
+    print("### Per input\n")
+    print(
+        table(
+            [
+                "cells",
+                "input",
+                "wall s",
+                "process overhead s",
+                "octree s",
+                "evaluations",
+                "fewer than dense",
+                "faces",
+                "peak RSS MiB",
+            ],
+            per_image,
+        )
+    )
+    print("\n### Median over inputs, by stage (seconds)\n")
+    rows = []
+    level_keys = sorted(
+        {k for rs in per_res.values() for r in rs for k in r if k.startswith("octree_level_")},
+        key=lambda k: int(k.rsplit("_", 1)[1]),
+    )
+    for res, rs in per_res.items():
+        med = {k: float(np.median([r.get(k, 0.0) for r in rs])) for k in ("wall", "overhead", *STAGES, *level_keys)}
+        rows.append(
+            [
+                res,
+                len(rs),
+                med["wall"],
+                med["overhead"],
+                *[med[s] for s in STAGES],
+                " / ".join(f"{med[k]:.2f}" for k in level_keys if any(k in r for r in rs)),
+            ]
+        )
+    print(table(["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"], rows))
+    print("\n### Process overhead, measured apart (fresh interpreters, median of 3)\n")
+    print(table(["piece", "seconds"], [[k, v] for k, v in in_process_overhead(model).items()]))
+
+    if args.memory:
+        mem_model = args.memory_model or model
+        rows = []
+        for res in args.memory:
+            rec, wall, rss, error = reconstruct_once(
+                images[0], tmp / f"mem.{args.format}", mem_model, res, args.format, args.extra
+            )
+            rows.append(
+                [
+                    short(mem_model),
+                    short(images[0]),
+                    res,
+                    f"{rss / 1024:.0f}" if rss else "?",
+                    f"{wall:.1f}",
+                    rec["evaluations"] if rec else error,
+                    rec["faces"] if rec else "",
+                ]
+            )
+        how = "/usr/bin/time -v" if time_bin() else "ru_maxrss of the children"
+        print(f"\n### Peak RSS ({how})\n")
+        print(table(["model", "input", "cells", "peak RSS MiB", "wall s", "evaluations", "faces"], rows))
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,206 @@
+"""SDF point-part variants for the benchmarks: the shipped export plus alternative ONNX forms of
+the very same network and parameters, so that speed can be compared on equal terms.
+
+    shipped  export/onnx_export.py's SDFPointPart ("fast": split weights, projected maps)
+    plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
+    fast2d   the fast form written for onnxruntime: 2-D (N, 3) points so that every
+             MatMul + bias + ReLU fuses into one Gemm, and a (1, 1, N, 2) sampling grid so that
+             GridSample's (1, H, 1, N) output is reshaped (free) instead of Gathered
+             ([..., 0] on the last axis is an element-by-element copy in onnxruntime)
+
+Every variant reads the same inputs as the shipped one except ``plain``, which needs the raw
+global feature and raw maps (its own image part is exported alongside).  Torch and onnx are
+needed (the train extra); the CLI itself never imports this.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from disn_cli import conventions as cv  # noqa: E402
+from export.onnx_export import N_MAPS, SDFImagePart, SDFPointPart  # noqa: E402
+from models.networks import SDFNet  # noqa: E402
+from models.train import TrainConfig, load_checkpoint, network_configs  # noqa: E402
+
+MAP_NAMES = [f"map{i}" for i in range(N_MAPS)]
+OPSET = 17
+
+
+def slim_network(checkpoint: Path | None = None, seed: int = 0) -> SDFNet:
+    """The shipped slim architecture: from a checkpoint, or random weights (seeded) without one."""
+    if checkpoint is not None:
+        from models.train import build_models
+
+        net, _ = build_models(load_checkpoint(checkpoint))
+        return net
+    sdf_cfg, _ = network_configs(TrainConfig(preset="slim"))
+    torch.manual_seed(seed)
+    net = SDFNet(sdf_cfg)
+    # random BatchNorm statistics, so that features are not all alike
+    for m in net.modules():
+        if isinstance(m, nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.1, 0.1)
+            m.running_var.uniform_(0.5, 1.5)
+    return net.eval()
+
+
+class PlainImagePart(nn.Module):
+    def __init__(self, net: SDFNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, image):
+        g, maps = self.net.image_features(image)
+        return (g, *maps)
+
+
+class PlainPointPart(nn.Module):
+    """points (N, 3), K, RT, global (1, G), raw maps -> (N,) SDF: decode_plain."""
+
+    def __init__(self, net: SDFNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, points, K, RT, g, map0, map1, map2, map3, map4):
+        out = self.net.decode_plain(g, [map0, map1, map2, map3, map4], K, RT, points[None])
+        return SDFNet.to_sdf(out, self.net.config.variant)[0]
+
+
+class Fast2DPointPart(nn.Module):
+    """The fast form with 2-D activations and a reshape instead of a gather (same parameters)."""
+
+    def __init__(self, net: SDFNet):
+        super().__init__()
+        if net.config.variant not in ("two-stream", "binary"):
+            raise ValueError("fast2d is written for the two-stream / binary variants")
+        self.net = net
+
+    @staticmethod
+    def _stream(stream, points, feature_term):
+        p = stream.point_mlp(points)
+        h = F.linear(p, stream.first.weight[:, : stream.point_dim], stream.first.bias) + feature_term
+        return stream.rest(F.relu(h))
+
+    def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
+        net = self.net
+        cam = points @ RT[0, :, :3].t() + RT[0, :, 3]
+        uvw = cam @ K[0].t()
+        uv = uvw[:, :2] / uvw[:, 2:3].clamp(min=1e-6)
+        grid = (uv * (2.0 / float(net.config.image_size_px)) - 1.0).clamp(-1.0, 1.0).reshape(1, 1, -1, 2)
+        local = 0
+        for m in (map0, map1, map2, map3, map4):
+            local = local + F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
+        out = self._stream(net.global_stream, points, global_term.reshape(1, -1))
+        out = out + self._stream(net.local_stream, points, local.t())
+        return (
+            SDFNet.to_sdf(out[None], net.config.variant)[0].reshape(-1)
+            if out.shape[-1] == 1
+            else SDFNet.to_sdf(out[None], net.config.variant)[0]
+        )
+
+
+def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
+    module.eval()
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            module,
+            args,
+            str(path),
+            input_names=inputs,
+            output_names=outputs,
+            dynamic_axes=dynamic,
+            opset_version=OPSET,
+            dynamo=False,
+        )
+
+
+def export_variants(net: SDFNet, out: Path, names=("shipped", "plain", "fast2d")) -> dict[str, dict]:
+    """Export the point part of ``net`` in each form to ``out``; returns
+    {name: {"image": image-part path, "points": point-part path}}."""
+    out.mkdir(parents=True, exist_ok=True)
+    size = net.config.image_size_px
+    image = torch.rand(1, 3, size, size)
+    K = torch.tensor(cv.intrinsics(size), dtype=torch.float32)[None]
+    from disn_cli import camera
+
+    _, RT = camera.from_r2n2(40, 25, 0, 0.8, image_size=size, object_scale=cv.VIEW_SCALE)
+    RT = torch.tensor(RT, dtype=torch.float32)[None]
+    points = torch.rand(1000, 3) * 2 - 1
+    dyn = {"points": {0: "n"}, "sdf": {0: "n"}}
+    paths = {}
+    with torch.no_grad():
+        fast_image = out / "sdf_image_fast.onnx"
+        _export(SDFImagePart(net), (image,), fast_image, ["image"], ["global_term", *MAP_NAMES], None)
+        feats = SDFImagePart(net)(image)
+        for name in names:
+            p = out / f"sdf_points_{name}.onnx"
+            if name == "plain":
+                plain_image = out / "sdf_image_plain.onnx"
+                _export(PlainImagePart(net), (image,), plain_image, ["image"], ["global_term", *MAP_NAMES], None)
+                raw = PlainImagePart(net)(image)
+                _export(
+                    PlainPointPart(net),
+                    (points, K, RT, *raw),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
+                paths[name] = {"image": plain_image, "points": p}
+                continue
+            module = SDFPointPart(net) if name == "shipped" else Fast2DPointPart(net)
+            _export(module, (points, K, RT, *feats), p, ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+            paths[name] = {"image": fast_image, "points": p}
+    (out / "variants.json").write_text(json.dumps({k: {a: str(b) for a, b in v.items()} for k, v in paths.items()}))
+    return paths
+
+
+def matmul_flops_per_point(onnx_path: Path) -> int:
+    """FLOPs per query point of the MatMul / Gemm nodes with a constant weight (2 x K x M each).
+
+    Per-image constants and the 3x3 camera products are ignored (they are not per-point work
+    that scales with the network width, and they are negligible)."""
+    import onnx
+    from onnx import numpy_helper
+
+    model = onnx.load(str(onnx_path))
+    consts = {t.name: numpy_helper.to_array(t).shape for t in model.graph.initializer}
+    for n in model.graph.node:
+        if n.op_type == "Constant":
+            for a in n.attribute:
+                if a.name == "value":
+                    consts[n.output[0]] = tuple(a.t.dims)
+    flops = 0
+    for n in model.graph.node:
+        if n.op_type in ("MatMul", "Gemm") and len(n.input) >= 2 and n.input[1] in consts:
+            shape = consts[n.input[1]]
+            if len(shape) == 2:
+                flops += 2 * int(shape[0]) * int(shape[1])
+    return flops
+
+
+def sample_flops_per_point(net: SDFNet, form: str) -> int:
+    """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled)."""
+    enc = net.config.encoder
+    if form == "plain":
+        return 2 * 4 * enc.local_dim
+    return 2 * 4 * N_MAPS * net.config.decoder_widths[0]
+
+
+def inputs_for(session, image_session, image: np.ndarray, K: np.ndarray, RT: np.ndarray) -> dict:
+    """The per-image inputs of a point part (everything but the points)."""
+    feats = image_session.run(None, {"image": image})
+    names = [i.name for i in session.get_inputs()]
+    values = [None, K.astype(np.float32)[None], RT.astype(np.float32)[None], *feats]
+    return {n: v for n, v in zip(names, values) if v is not None}

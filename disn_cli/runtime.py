@@ -46,6 +46,8 @@ def read_manifest(directory: Path) -> dict:
     try:
         manifest = json.loads(path.read_text())
         files = manifest["files"]
+        if not isinstance(files, dict):
+            raise TypeError
     except (ValueError, KeyError, TypeError):
         raise ModelError(f"{path}: manifest is not valid JSON with a 'files' table; re-export the model") from None
     if str(manifest.get("conventions_version")) != cv.CONVENTIONS_VERSION:
@@ -59,7 +61,10 @@ def read_manifest(directory: Path) -> dict:
             raise ModelError(f"{path}: manifest does not list {name}; re-export the model")
         if not f.is_file():
             raise ModelError(f"{f}: model file missing; reinstall disn or re-export the model")
-        if f.stat().st_size != files[name]["bytes"] or sha256_file(f) != files[name]["sha256"]:
+        entry = files[name]
+        if not isinstance(entry, dict) or not isinstance(entry.get("sha256"), str) or "bytes" not in entry:
+            raise ModelError(f"{path}: manifest entry for {name} lacks sha256/bytes; re-export the model")
+        if f.stat().st_size != entry["bytes"] or sha256_file(f) != entry["sha256"]:
             raise ModelError(f"{f}: checksum does not match the manifest (corrupt or altered file); "
                              "reinstall disn or re-export the model")
     return manifest
@@ -117,15 +122,31 @@ class Model:
             except Exception as exc:  # onnxruntime raises its own exception types
                 raise ModelError(f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); "
                                  "re-export the model") from None
+        for file, session in self.sessions.items():
+            version = session.get_modelmeta().custom_metadata_map.get("conventions_version")
+            if version != cv.CONVENTIONS_VERSION:
+                raise ModelError(f"{self.directory / file}: conventions metadata {version!r} != "
+                                 f"{cv.CONVENTIONS_VERSION!r}; re-export it with this disn")
         meta = self.sessions["sdf_points.onnx"].get_modelmeta().custom_metadata_map
-        if meta.get("conventions_version") != cv.CONVENTIONS_VERSION:
-            raise ModelError(f"{self.directory / 'sdf_points.onnx'}: conventions metadata "
-                             f"{meta.get('conventions_version')!r} != {cv.CONVENTIONS_VERSION!r}; re-export it")
         self.metadata = meta
-        self.image_size_px = int(meta.get("image_size_px", cv.IMAGE_SIZE_PX))
-        self.K = np.asarray(json.loads(meta["intrinsics"]), dtype=np.float64)
+        try:
+            self.image_size_px = int(meta.get("image_size_px", cv.IMAGE_SIZE_PX))
+            self.K = np.asarray(json.loads(meta["intrinsics"]), dtype=np.float64).reshape(3, 3)
+            if not np.isfinite(self.K).all() or self.image_size_px < 16:
+                raise ValueError
+        except (KeyError, ValueError, TypeError):
+            raise ModelError(f"{self.directory / 'sdf_points.onnx'}: missing or invalid intrinsics / "
+                             "image_size_px metadata; re-export the model") from None
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
+        expected = {"pose.onnx": ({"image"}, {"image"}), "sdf_image.onnx": ({"image"}, {"image"}),
+                    "sdf_points.onnx": ({"points", "RT"}, {"points", "K", "RT", "global_term",
+                                                           *(f"map{i}" for i in range(5))})}
+        for file, (required, allowed) in expected.items():
+            names = {i.name for i in self.sessions[file].get_inputs()}
+            if not required <= names <= allowed:
+                raise ModelError(f"{self.directory / file}: unexpected inputs {sorted(names)}; "
+                                 "not a disn model (re-export it)")
         self._point_inputs = [i.name for i in self.sessions["sdf_points.onnx"].get_inputs()]
 
     @staticmethod
@@ -142,14 +163,17 @@ class Model:
         """(S, S, 3) model-input image -> the SDF image part's outputs."""
         return ImageFeatures(self.sessions["sdf_image.onnx"].run(None, {"image": self._nchw(image)}))
 
+    def _point_feeds(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> dict[str, np.ndarray]:
+        """The per-image inputs of the point part by name (an exporter may prune unused ones,
+        e.g. the maps of the 'global' variant)."""
+        named = {"K": np.asarray(K, dtype=np.float32)[None], "RT": np.asarray(RT, dtype=np.float32)[None],
+                 "global_term": features.arrays[0],
+                 **{f"map{i}": a for i, a in enumerate(features.arrays[1:])}}
+        return {n: np.ascontiguousarray(named[n], dtype=np.float32) for n in self._point_inputs if n != "points"}
+
     def sdf(self, points: np.ndarray, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> np.ndarray:
         """(N, 3) object-frame points -> (N,) float32 metric SDF (negative inside)."""
-        feeds = dict(zip(self._point_inputs, [
-            np.ascontiguousarray(points, dtype=np.float32),
-            np.asarray(K, dtype=np.float32)[None],
-            np.asarray(RT, dtype=np.float32)[None],
-            *features.arrays,
-        ]))
+        feeds = {"points": np.ascontiguousarray(points, dtype=np.float32), **self._point_feeds(K, RT, features)}
         return self.sessions["sdf_points.onnx"].run(None, feeds)[0]
 
     def sdf_function(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures):
@@ -165,12 +189,11 @@ class Model:
         output = session.get_outputs()[0]
         if len(output.shape) != 1 or "CPUExecutionProvider" != session.get_providers()[0]:
             return lambda points: self.sdf(points, K, RT, features)
-        fixed = [np.asarray(K, dtype=np.float32)[None], np.asarray(RT, dtype=np.float32)[None], *features.arrays]
-        fixed = [np.ascontiguousarray(a, dtype=np.float32) for a in fixed]
+        fixed = self._point_feeds(K, RT, features)
         binding = session.io_binding()
-        for name, value in zip(self._point_inputs[1:], fixed):
+        for name, value in fixed.items():
             binding.bind_cpu_input(name, value)
-        points_name = self._point_inputs[0]
+        points_name = "points"
 
         def sdf_fn(points: np.ndarray, _keep=fixed) -> np.ndarray:  # _keep: bound arrays stay alive
             pts = np.ascontiguousarray(points, dtype=np.float32)

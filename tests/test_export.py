@@ -105,6 +105,8 @@ def test_point_part_matches_plain_form_for_every_variant(variant, tmp_path):
                 {"points": {0: "n"}, "sdf": {0: "n"}})
         ref = SDFNet.to_sdf(net(image, K, RT, points[None], fast=False), variant)[0].numpy()
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
-    got = sess.run(None, dict(zip(names, [points.numpy(), K.numpy(), RT.numpy(), *[f.numpy() for f in feats]])))[0]
+    feeds = dict(zip(names, [points.numpy(), K.numpy(), RT.numpy(), *[f.numpy() for f in feats]]))
+    used = {i.name for i in sess.get_inputs()}  # unused inputs (the global variant's maps) are pruned
+    got = sess.run(None, {k: v for k, v in feeds.items() if k in used})[0]
     assert got.shape == (700,)
     assert np.abs(got - ref).max() <= 1e-4

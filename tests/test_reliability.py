@@ -922,10 +922,8 @@ GAPS = {
 }
 
 
-@pytest.mark.xfail(reason="known gap in disn_cli/runtime.py (see docs/RELIABILITY.md)",
-                   raises=AssertionError, strict=False)
 @pytest.mark.parametrize("fault", list(GAPS))
-def test_model_integrity_known_gaps(disn_models, tmp_path, fault):
+def test_model_integrity_metadata_and_interface_faults(disn_models, tmp_path, fault):
     d = _copy_model(disn_models["sphere"], tmp_path / "model")
     GAPS[fault](d)
     img = build("PNG named .jpg", tmp_path / "in")

@@ -29,7 +29,7 @@ class Options:
 
     resolution: int = 256  # cells per axis of the final grid
     base_resolution: int | None = None  # None: min(32, resolution)
-    batch_points: int = 32768
+    batch_points: int = 16384  # measured: same speed as 32k, ~40 % less onnxruntime memory
     level: float = 0.0  # iso value in object units
     safety_factor: float = octree.DEFAULT_SAFETY_FACTOR
     dense: bool = False

@@ -140,7 +140,7 @@ class Model:
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
         expected = {"pose.onnx": ({"image"}, {"image"}), "sdf_image.onnx": ({"image"}, {"image"}),
-                    "sdf_points.onnx": ({"points", "RT"}, {"points", "K", "RT", "global_term",
+                    "sdf_points.onnx": ({"points"}, {"points", "K", "RT", "global_term",
                                                            *(f"map{i}" for i in range(5))})}
         for file, (required, allowed) in expected.items():
             names = {i.name for i in self.sessions[file].get_inputs()}

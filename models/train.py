@@ -174,12 +174,15 @@ class Trainer:
     def _resume(self, state: dict) -> None:
         if state["train_config"]["preset"] != self.cfg.preset or state["train_config"]["variant"] != self.cfg.variant:
             raise SystemExit(f"{self.ckpt_path}: was trained with another preset/variant; use another --out")
+        # a weights-only checkpoint (the committed one) continues with fresh optimiser moments
         if self.sdf_net is not None:
             self.sdf_net.load_state_dict(state["sdf_state"])
-            self.opt_sdf.load_state_dict(state["opt_sdf"])
+            if state.get("opt_sdf"):
+                self.opt_sdf.load_state_dict(state["opt_sdf"])
         if self.pose_net is not None:
             self.pose_net.load_state_dict(state["pose_state"])
-            self.opt_pose.load_state_dict(state["opt_pose"])
+            if state.get("opt_pose"):
+                self.opt_pose.load_state_dict(state["opt_pose"])
         self.step, self.epoch, self.position = state["step"], state["epoch"], state["position"]
         self.seconds = state.get("seconds", 0.0)
         torch.set_rng_state(state["torch_rng"])

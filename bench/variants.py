@@ -1,7 +1,7 @@
 """SDF point-part variants for the benchmarks: the shipped export plus alternative ONNX forms of
 the very same network and parameters, so that speed can be compared on equal terms.
 
-    shipped  export/onnx_export.py's SDFPointPart ("fast": split weights, projected maps)
+    shipped  export/onnx_export.py's SDFPointPart (the fast form, since adopted in its 2-D fused layout)
     plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
     fast2d   the fast form written for onnxruntime: 2-D (N, 3) points so that every
              MatMul + bias + ReLU fuses into one Gemm, and a (1, 1, N, 2) sampling grid so that
@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -76,37 +75,8 @@ class PlainPointPart(nn.Module):
         return SDFNet.to_sdf(out, self.net.config.variant)[0]
 
 
-class Fast2DPointPart(nn.Module):
-    """The fast form with 2-D activations and a reshape instead of a gather (same parameters)."""
-
-    def __init__(self, net: SDFNet):
-        super().__init__()
-        if net.config.variant not in ("two-stream", "binary"):
-            raise ValueError("fast2d is written for the two-stream / binary variants")
-        self.net = net
-
-    @staticmethod
-    def _stream(stream, points, feature_term):
-        p = stream.point_mlp(points)
-        h = F.linear(p, stream.first.weight[:, : stream.point_dim], stream.first.bias) + feature_term
-        return stream.rest(F.relu(h))
-
-    def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
-        net = self.net
-        cam = points @ RT[0, :, :3].t() + RT[0, :, 3]
-        uvw = cam @ K[0].t()
-        uv = uvw[:, :2] / uvw[:, 2:3].clamp(min=1e-6)
-        grid = (uv * (2.0 / float(net.config.image_size_px)) - 1.0).clamp(-1.0, 1.0).reshape(1, 1, -1, 2)
-        local = 0
-        for m in (map0, map1, map2, map3, map4):
-            local = local + F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
-        out = self._stream(net.global_stream, points, global_term.reshape(1, -1))
-        out = out + self._stream(net.local_stream, points, local.t())
-        return (
-            SDFNet.to_sdf(out[None], net.config.variant)[0].reshape(-1)
-            if out.shape[-1] == 1
-            else SDFNet.to_sdf(out[None], net.config.variant)[0]
-        )
+# The 2-D fused form was adopted by export/onnx_export.py: "fast2d" is now the shipped form.
+Fast2DPointPart = SDFPointPart
 
 
 def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:

@@ -36,6 +36,7 @@ import sys
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,18 @@ def _save_png(array: np.ndarray, path: Path, bits16: bool = False) -> None:
         Image.fromarray(array).save(path, compress_level=1)
 
 
+def write_aux_images(images: dict, views_dir: Path, name: str) -> dict:
+    """Write a view's depth / normal / albedo PNGs (layout above); returns their file names."""
+    depth = np.round(images["depth"] * DEPTH_UNITS_PER_OBJECT).clip(0, 65535)
+    _save_png(depth, views_dir / f"{name}_depth.png", bits16=True)
+    normal = np.round((images["normal"] + 1) * 127.5).clip(0, 255).astype(np.uint8)
+    normal[images["rgba"][..., 3] == 0] = 0
+    _save_png(normal, views_dir / f"{name}_normal.png")
+    _save_png(np.round(images["albedo"] * 255).astype(np.uint8), views_dir / f"{name}_albedo.png")
+    return {"depth": f"views/{name}_depth.png", "normal": f"views/{name}_normal.png",
+            "albedo": f"views/{name}_albedo.png"}
+
+
 def render_views(mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px: int, regime: str,
                  aux: bool = True) -> list[dict]:
     """Render ``count`` views into out_dir/views; re-draw a view whose object touches the border."""
@@ -121,42 +134,47 @@ def render_views(mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px:
         _save_png(images["rgba"], out_dir / "views" / f"{name}.png")
         files = {"rgba": f"views/{name}.png"}
         if aux:
-            depth = np.round(images["depth"] * DEPTH_UNITS_PER_OBJECT).clip(0, 65535)
-            _save_png(depth, out_dir / "views" / f"{name}_depth.png", bits16=True)
-            normal = np.round((images["normal"] + 1) * 127.5).clip(0, 255).astype(np.uint8)
-            normal[images["rgba"][..., 3] == 0] = 0
-            _save_png(normal, out_dir / "views" / f"{name}_normal.png")
-            albedo = np.round(images["albedo"] * 255).astype(np.uint8)
-            _save_png(albedo, out_dir / "views" / f"{name}_albedo.png")
-            files.update(depth=f"views/{name}_depth.png", normal=f"views/{name}_normal.png",
-                         albedo=f"views/{name}_albedo.png")
+            files.update(write_aux_images(images, out_dir / "views", name))
         records.append({**params, "files": files, "image_size": size_px,
                         "object_scale": cv.VIEW_SCALE, "K": K.tolist(), "RT": RT.tolist()})
     return records
 
 
-def write_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: int, size_px: int, regime: str,
-                sdf_method: str = "watertight", scheme: str = "bands", aux: bool = True) -> None:
-    """Write one complete shape folder atomically (temp folder + rename)."""
-    from models import sdf
-
+@contextmanager
+def atomic_shape_dir(shape_dir: Path):
+    """Yield a hidden temp folder that becomes ``shape_dir`` only if the block completes."""
     tmp = shape_dir.parent / f".{shape_dir.name}.tmp{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    (tmp / "views").mkdir(parents=True)
     try:
-        mesh.export(tmp / "mesh.ply")
-        points, values = sdf.SAMPLERS[scheme](mesh, rng, method=sdf_method)
-        np.savez(tmp / "samples.npz", points=points, sdf=values, scheme=scheme)
-        np.savez(tmp / "eval.npz", **sdf.evaluation_targets(mesh, rng, method=sdf_method))
-        records = render_views(mesh, tmp, rng, views, size_px, regime, aux=aux)
-        (tmp / "views.json").write_text(json.dumps({"views": records}, indent=1))
+        yield tmp
         if shape_dir.exists():
             shutil.rmtree(shape_dir)
         os.replace(tmp, shape_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def write_mesh_and_samples(mesh: trimesh.Trimesh, folder: Path, rng, sdf_method: str = "watertight",
+                           scheme: str = "bands") -> None:
+    """mesh.ply, samples.npz and eval.npz of one shape into ``folder``."""
+    from models import sdf
+
+    mesh.export(folder / "mesh.ply")
+    points, values = sdf.SAMPLERS[scheme](mesh, rng, method=sdf_method)
+    np.savez(folder / "samples.npz", points=points, sdf=values, scheme=scheme)
+    np.savez(folder / "eval.npz", **sdf.evaluation_targets(mesh, rng, method=sdf_method))
+
+
+def write_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: int, size_px: int, regime: str,
+                sdf_method: str = "watertight", scheme: str = "bands", aux: bool = True) -> None:
+    """Write one complete shape folder atomically (temp folder + rename)."""
+    with atomic_shape_dir(shape_dir) as tmp:
+        write_mesh_and_samples(mesh, tmp, rng, sdf_method, scheme)
+        records = render_views(mesh, tmp, rng, views, size_px, regime, aux=aux)
+        (tmp / "views.json").write_text(json.dumps({"views": records}, indent=1))
 
 
 def _generate_one(job) -> tuple[str, float]:

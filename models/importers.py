@@ -40,7 +40,7 @@ Shape ids and splits
 ShapeNet (``import-shapenet``)
     Core v1 (``<synset>/<model_id>/model.obj``) or v2
     (``<synset>/<model_id>/models/model_normalized.obj``); synsets map to category names through
-    ``models.shapes.SYNSET_IDS`` (or the 13-category table here when that module is missing);
+    ``models.shapes.SYNSET_IDS``;
     unknown synsets keep their id as category.  ``--categories`` takes names or synset ids.
     SDF method: always ``soup``.  With ``--renderings`` and a
     ``<R2N2_DIR>/<synset>/<model_id>/rendering/`` folder (``00.png`` .. +
@@ -83,23 +83,6 @@ MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
 NEUTRAL_GREY = (200, 200, 200, 255)
 #: Shape folders end in ``_<crc32(stem) % SHAPE_NUMBER_MOD>`` (5 digits).
 SHAPE_NUMBER_MOD = 100000
-#: Used when models.shapes (or its SYNSET_IDS) is not available: the 13 ShapeNet Core
-#: categories of 3D-R2N2 / DISN.
-FALLBACK_SYNSET_IDS = {
-    "airplane": "02691156",
-    "bench": "02828884",
-    "cabinet": "02933112",
-    "car": "02958343",
-    "chair": "03001627",
-    "display": "03211117",
-    "lamp": "03636649",
-    "loudspeaker": "03691459",
-    "rifle": "04090263",
-    "sofa": "04256520",
-    "table": "04379243",
-    "telephone": "04401088",
-    "watercraft": "04530566",
-}
 #: Z-up -> Y-up: (x, y, z) -> (x, z, -y), a proper rotation.
 Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 #: Warn when a copied 3D-R2N2 view's silhouette and ours overlap less than this (IoU).
@@ -138,15 +121,10 @@ def split_of_stem(stem: str) -> str:
 
 
 def synset_names() -> dict[str, str]:
-    """{synset id: category name}, from models.shapes.SYNSET_IDS when that exists."""
-    try:
-        from models.shapes import SYNSET_IDS as table
-    except ImportError:
-        table = FALLBACK_SYNSET_IDS
-    table = {str(k): str(v) for k, v in dict(table).items()}
-    if table and all(re.fullmatch(r"\d{8}", k) for k in table):
-        return table
-    return {v: k for k, v in table.items()}
+    """{synset id: category name}, from models.shapes.SYNSET_IDS (the one table)."""
+    from models.shapes import SYNSET_IDS
+
+    return {synset: name for name, synset in SYNSET_IDS.items()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -319,20 +297,6 @@ def r2n2_views(render_dir: Path, limit: int) -> list[tuple[int, tuple, Path]]:
     return found
 
 
-def _write_aux(images: dict, views_dir: Path, name: str) -> dict:
-    from models.data import DEPTH_UNITS_PER_OBJECT
-
-    depth = np.round(images["depth"] * DEPTH_UNITS_PER_OBJECT).clip(0, 65535).astype(np.uint16)
-    Image.fromarray(depth).save(views_dir / f"{name}_depth.png")
-    normal = np.round((images["normal"] + 1) * 127.5).clip(0, 255).astype(np.uint8)
-    normal[images["rgba"][..., 3] == 0] = 0
-    Image.fromarray(normal).save(views_dir / f"{name}_normal.png", compress_level=1)
-    albedo = np.round(images["albedo"] * 255).astype(np.uint8)
-    Image.fromarray(albedo).save(views_dir / f"{name}_albedo.png", compress_level=1)
-    return {"depth": f"views/{name}_depth.png", "normal": f"views/{name}_normal.png",
-            "albedo": f"views/{name}_albedo.png"}
-
-
 def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, centre, scale,
                      aux: bool = True) -> list[dict]:
     """Like :func:`models.data.write_shape` (atomic, soup SDF), with 3D-R2N2 views copied in.
@@ -340,18 +304,11 @@ def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, c
     ``views``: :func:`r2n2_views` output; ``centre``, ``scale``: the normalisation of ``mesh``
     from the raw ShapeNet v1 coordinates the renderings were made of.  Returns the records.
     """
-    from models import sdf
+    from models.data import atomic_shape_dir, write_aux_images, write_mesh_and_samples
     from models.render import Lighting, Renderer
 
-    tmp = shape_dir.parent / f".{shape_dir.name}.tmp{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    (tmp / "views").mkdir(parents=True)
-    try:
-        mesh.export(tmp / "mesh.ply")
-        points, values = sdf.sample_bands(mesh, rng, method="soup")
-        np.savez(tmp / "samples.npz", points=points, sdf=values, scheme="bands")
-        np.savez(tmp / "eval.npz", **sdf.evaluation_targets(mesh, rng, method="soup"))
+    with atomic_shape_dir(shape_dir) as tmp:
+        write_mesh_and_samples(mesh, tmp, rng, sdf_method="soup", scheme="bands")
         renderer = Renderer(mesh)
         records = []
         for j, (index, (az, el, inplane, ratio), png) in enumerate(views):
@@ -374,7 +331,7 @@ def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, c
             union = np.count_nonzero(ours | theirs)
             iou = float(np.count_nonzero(ours & theirs) / union) if union else 0.0
             if aux:
-                files.update(_write_aux(rendered, tmp / "views", name))
+                files.update(write_aux_images(rendered, tmp / "views", name))
             records.append({
                 "azimuth_deg": float(az), "elevation_deg": float(el), "inplane_deg": float(inplane),
                 "distance_ratio": float(ratio), "shift": [float(x) for x in centre],
@@ -383,12 +340,6 @@ def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, c
                 "source": "r2n2", "r2n2_index": index, "mask_iou": round(iou, 4),
             })
         (tmp / "views.json").write_text(json.dumps({"views": records}, indent=1))
-        if shape_dir.exists():
-            shutil.rmtree(shape_dir)
-        os.replace(tmp, shape_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return records
 
 

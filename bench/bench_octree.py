@@ -7,8 +7,10 @@ level 32), and the model under test on the bundled examples (default: the shippe
 disn_cli/weights when present, else /tmp/slim_random_model - whose random field is not
 surface-like, so its octree refines nearly everything).
 
-Methods: "octree" (the default: child certification), "octree-plain" (prune=False: every node
-of every child of a refined cell, the previous behaviour) and "dense".
+Methods: "octree" (the default: local slope bound, child certification, surface tracing),
+"octree-lipschitz" (bound="lipschitz": the provable global bound, safety factor --safety),
+"octree-plain" (lipschitz, prune=False: every node of every child of a refined cell) and
+"dense".
 
     python bench/bench_octree.py                      # analytic 128 + 256, model at 128 + 256
     python bench/bench_octree.py --quick              # analytic, model at 128 on one image
@@ -78,7 +80,9 @@ def run_field(
     rows = []
     for res in resolutions:
         results = {}
-        methods = [("octree", dict(prune=True)), ("octree-plain", dict(prune=False))]
+        methods = [("octree", dict()),
+                   ("octree-lipschitz", dict(bound="lipschitz", safety_factor=safety)),
+                   ("octree-plain", dict(bound="lipschitz", safety_factor=safety, prune=False))]
         if res <= dense_max:
             methods.append(("dense", None))
         for name, kw in methods:
@@ -88,13 +92,13 @@ def run_field(
                 if kw is None:
                     grid, stats = octree.evaluate_dense(sdf_fn, res, batch)
                 else:
-                    grid, stats = octree.evaluate_grid(sdf_fn, res, 32, batch, safety_factor=safety, **kw)
+                    grid, stats = octree.evaluate_grid(sdf_fn, res, 32, batch, **kw)
                 times.append(time.perf_counter() - t)
-            results[name] = (float(np.median(times)), stats, surface(grid))
+            results[name] = (float(np.median(times)), stats, surface(grid), grid > 0)
             del grid
         ref_name = "dense" if "dense" in results else "octree-plain"
-        ref_sec, ref_stats, ref_mesh = results[ref_name]
-        for name, (sec, stats, m) in results.items():
+        ref_sec, ref_stats, ref_mesh, ref_sign = results[ref_name]
+        for name, (sec, stats, m, sign) in results.items():
             c = compare(ref_mesh, m)
             rows.append(
                 [
@@ -107,6 +111,7 @@ def run_field(
                     sec,
                     f"{results['dense'][0] / sec:.1f}x" if "dense" in results else "-",
                     f"{stats.bookkeeping_seconds:.3f}",
+                    int((sign != ref_sign).sum()),
                     "yes" if c["identical"] else "no",
                     f"{c['iou']:.4f}",
                     f"{c['cd']:.4f}",
@@ -128,7 +133,7 @@ def main(argv=None) -> int:
     parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
     parser.add_argument("--dense-max", type=int, default=256, help="largest resolution evaluated densely for the model")
     parser.add_argument("--batch-points", type=int, default=32768)
-    parser.add_argument("--safety", type=float, default=1.5, help="octree safety factor")
+    parser.add_argument("--safety", type=float, default=1.5, help="safety factor of the lipschitz methods")
     parser.add_argument("--repeats", type=int, default=3, help="repeats of the analytic octree runs (median)")
     parser.add_argument("--no-analytic", action="store_true")
     parser.add_argument(
@@ -204,8 +209,10 @@ def main(argv=None) -> int:
 
     print(f"Machine: {machine()}; {load_note()}")
     print(
-        f"Octree base 32 cells, safety factor {args.safety}, {args.batch_points} points per call; "
-        "'vs dense' compares with the dense grid of the same field (else with octree-plain).\n"
+        f"Octree base 32 cells; octree: local bound (safety {octree.LOCAL_SAFETY_FACTOR}, finest "
+        f"{octree.FINEST_SAFETY_FACTOR}); lipschitz methods: safety factor {args.safety}; "
+        f"{args.batch_points} points per call; mesh and sign columns compare with the dense grid "
+        "of the same field (else with octree-plain).\n"
     )
     print(
         table(
@@ -219,6 +226,7 @@ def main(argv=None) -> int:
                 "seconds",
                 "less time than dense",
                 "bookkeeping s",
+                "nodes of other sign",
                 "identical mesh",
                 "volume IoU",
                 "CD x1000",

@@ -321,6 +321,9 @@ def reconstruct(
     batch_points: int = typer.Option(16384, help="Points per SDF network call (16384: as fast as 32768, less memory)."),
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),
+    octree_bound: str = typer.Option("local", "--octree-bound",
+        help="Octree refinement: 'local' (slope measured per cell; fastest) or 'lipschitz' "
+             "(provably the dense mesh for fields with slope <= 1.5)."),
     mask: Path | None = typer.Option(None, help="Foreground mask image (white = object)."),
     camera_file: Path | None = typer.Option(None, "--camera",
         help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
@@ -353,7 +356,8 @@ def reconstruct(
     if jobs < 1:
         raise UsageError(f"--jobs {jobs}: must be at least 1")
     options = Options(resolution=resolution, base_resolution=base_resolution, batch_points=batch_points,
-                      level=level, dense=dense, foreground_ratio=None if keep_framing else foreground_ratio,
+                      level=level, dense=dense, octree_bound=octree_bound,
+                      foreground_ratio=None if keep_framing else foreground_ratio,
                       mask_path=mask, camera_path=camera_file, color=color,
                       min_component_ratio=min_part_ratio, faces=faces, scale=scale)
     options.validate()

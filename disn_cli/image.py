@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageCms, ImageOps, UnidentifiedImageError
-from scipy import ndimage, sparse
+from scipy import sparse
 
 from disn_cli.conventions import BACKGROUND_RGB, IMAGE_SIZE_PX
 from disn_cli.errors import InputError, OutputError, UsageError
@@ -450,6 +450,8 @@ def load_mask(path: str | os.PathLike, shape: tuple[int, int]) -> np.ndarray:
 
 def _closing(binary: np.ndarray, iterations: int = 1) -> np.ndarray:
     """Binary closing that does not eat pixels at the image border (scipy pads with 0)."""
+    from scipy import ndimage  # here, not at the top: ~0.16 s, needed only without alpha or mask
+
     p = iterations + 1
     padded = np.pad(binary, p, mode="edge")
     closed = ndimage.binary_closing(padded, structure=np.ones((3, 3), bool), iterations=iterations)
@@ -479,6 +481,8 @@ def _background_colour(border: np.ndarray, tol: float) -> np.ndarray:
 
 
 def _estimate_mask(img: LoadedImage, threshold: float) -> np.ndarray:
+    from scipy import ndimage
+
     rgb = img.rgb
     h, w = rgb.shape[:2]
     border = _border_pixels(rgb)

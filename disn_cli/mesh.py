@@ -419,6 +419,47 @@ def _write_off(mesh: Mesh) -> bytes:
     return header + _vertex_rows("", mesh, False) + _face_rows("3 ", mesh.faces)
 
 
+def _write_ply(mesh: Mesh) -> bytes:
+    """Binary little-endian PLY: float32 x y z (+ uchar red green blue alpha) per vertex, uchar
+    count + int32 indices per face (the layout trimesh writes and reads).  numpy, not trimesh:
+    importing trimesh costs ~0.3-0.4 s per process (docs/PERFORMANCE.md), writing 10 ms."""
+    colors = mesh.vertex_colors is not None
+    vertex = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+    if colors:
+        vertex += [("red", "u1"), ("green", "u1"), ("blue", "u1"), ("alpha", "u1")]
+    header = ["ply", "format binary_little_endian 1.0", "comment disn reconstruction (object frame, +Y up)",
+              f"element vertex {len(mesh.vertices)}", "property float x", "property float y",
+              "property float z"]
+    if colors:
+        header += [f"property uchar {c}" for c in ("red", "green", "blue", "alpha")]
+    header += [f"element face {len(mesh.faces)}", "property list uchar int vertex_indices",
+               "end_header"]
+    v = np.empty(len(mesh.vertices), dtype=vertex)
+    for k, axis in enumerate("xyz"):
+        v[axis] = mesh.vertices[:, k]
+    if colors:
+        for k, c in enumerate(("red", "green", "blue", "alpha")):
+            v[c] = mesh.vertex_colors[:, k]
+    f = np.empty(len(mesh.faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    f["n"] = 3
+    f["i"] = mesh.faces
+    return ("\n".join(header) + "\n").encode("ascii") + v.tobytes() + f.tobytes()
+
+
+def _write_stl(mesh: Mesh) -> bytes:
+    """Binary STL: 80-byte header, uint32 count, per face a float32 unit normal, three float32
+    vertices and a uint16 0 (numpy, for the same reason as PLY)."""
+    tri = mesh.vertices[mesh.faces].astype(np.float32)  # (F, 3, 3)
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    rec = np.zeros(len(tri), dtype=[("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["n"] = normal
+    rec["v"] = tri
+    header = b"disn reconstruction (object frame, +Y up)".ljust(80, b" ")
+    return header + np.uint32(len(tri)).tobytes() + rec.tobytes()
+
+
 def _to_trimesh(mesh: Mesh):
     import trimesh
 
@@ -445,11 +486,11 @@ EXPORTERS: dict[str, Exporter] = {
     e.extension: e
     for e in (
         Exporter("Wavefront OBJ", "obj", True, _write_obj),
-        # trimesh: binary little-endian, float32 x y z, uchar RGBA per vertex, int face lists.
-        Exporter("PLY (binary)", "ply", True, _trimesh_writer("ply")),
+        # binary little-endian, float32 x y z, uchar RGBA per vertex, int face lists.
+        Exporter("PLY (binary)", "ply", True, _write_ply),
         # trimesh: glTF 2.0 binary, POSITION float32 + COLOR_0 normalised uint8 RGBA; +Y up.
         Exporter("glTF binary", "glb", True, _trimesh_writer("glb")),
-        Exporter("STL (binary)", "stl", False, _trimesh_writer("stl")),
+        Exporter("STL (binary)", "stl", False, _write_stl),
         Exporter("OFF", "off", False, _write_off),
     )
 }

@@ -21,19 +21,28 @@ Levels
 Refinement rule
     Let g = f - level.  A cell with edge h is subdivided when
 
-        min over its 8 corners |g|  <=  safety_factor * (sqrt(3) / 2) * h,
+        min over its 8 corners |g|  <=  L * (sqrt(3) / 2) * h,
 
-    or when its corners disagree in sign.
+    or when its corners disagree in sign.  L bounds how steep g can be inside the cell:
 
-    Every point of a cell is within half the cell diagonal, sqrt(3)/2 h, of one of its corners, so
-    for a field whose Lipschitz constant is at most ``safety_factor`` a cell that fails the test
-    cannot contain a point with g = 0: g keeps one strict sign over the whole (closed) cell.  The
-    test asks how far the surface can be, not whether the corners change sign: a part thinner than
-    a coarse cell that falls between coarse samples (all corners outside) is still refined, which
-    OccNet's sign-change rule (MISE) misses.  An exact SDF is 1-Lipschitz; a learned one is not
-    exactly, hence the safety factor (default 1.5).  The sign-change test is a backstop only: for
-    a field within the Lipschitz bound a sign change already implies min |g| <= margin; for a
-    steeper one it keeps at least what MISE would keep.
+    * ``bound="lipschitz"``: L = ``safety_factor`` (default 1.5), one global Lipschitz bound.
+      Every point of a cell is within half the cell diagonal, sqrt(3)/2 h, of one of its
+      corners, so for a field whose Lipschitz constant is at most L a cell that fails the test
+      cannot contain a point with g = 0.  The test asks how far the surface can be, not whether
+      the corners change sign: a part thinner than a coarse cell that falls between coarse
+      samples (all corners outside) is still refined, which OccNet's sign-change rule (MISE)
+      misses.  An exact SDF is 1-Lipschitz; a learned one is not exactly, hence the factor.
+    * ``bound="local"`` (the default): L = ``safety_factor`` (default 1.0) x the slope measured
+      around the cell (:func:`local_slope`: the corner gradient's norm, maximised over the
+      cell's 3x3x3 neighbourhood).  For an exact SDF that slope is about 1 and the rule is the
+      one above; a learned field is often much flatter near its surface (the shipped model:
+      median |grad f| 0.07 within two fine cells of the surface, 13 % of a 257^3 grid within
+      0.02 of zero), where a global bound refines a thick shell around every surface.  The
+      local bound follows the field's own scale (a scaled field gives the same octree) and,
+      with surface tracing below, gave meshes identical to dense on every analytic test field
+      and on the shipped model's fields (bench/bench_octree.py) for 2-3x fewer evaluations.
+      It is measured, not proved: a blob smaller than a fine cell that no sample comes near
+      can be lost (tests/test_octree.py shows which).
 
     Only children of refined cells are candidates at the next level (an octree).  Nodes of a
     candidate cell are evaluated exactly once (coarse nodes are reused, shared nodes deduplicated).
@@ -45,28 +54,38 @@ Child certification (``prune=True``, the default)
     A refined cell's centre is evaluated first.  Each of its 8 children then has two exact
     corners at the ends of a diagonal: the centre and one coarse corner.  Every point of a cube
     of edge h is within sqrt(5)/2 h of one of two opposite corners, so a child whose two exact
-    corners both have |g| > safety_factor * sqrt(5)/2 * h, with one sign, holds no zero: it is
-    *certified*, its other nodes are not evaluated (their interpolated values get that sign
-    where they lack it) and it is not refined further.  Only the nodes of the remaining
-    (uncertain) children are evaluated, and only those children are tested for the next level.
-    This keeps the guarantee below (an edge with a sign change lies in uncertain children only,
-    whose corners are all exact) for about 35-40 % fewer evaluations on smooth surfaces
-    (bench/bench_octree.py).  ``prune=False`` evaluates every node of every child.
+    corners both have |g| > L * sqrt(5)/2 * h, with one sign, holds no zero: it is *certified*,
+    its other nodes are not evaluated (their interpolated values get that sign where they lack
+    it) and it is not refined further.  Only the nodes of the remaining (uncertain) children are
+    evaluated, and only those children are tested for the next level.  With the local bound the
+    finest level certifies with ``finest_safety_factor`` (default 0.25) instead: nothing is
+    refined after it, and tracing completes any surface that the tighter test cuts off.
+    ``prune=False`` evaluates every node of every child (lipschitz bound only, for comparison).
 
-Guarantee (for a field that is deterministic per point and Lipschitz <= safety_factor, in object
-units)
+Surface tracing (with ``prune``)
+    After a level's evaluations, every node whose exact sign differs from the coarser levels'
+    prediction seeds a search: each cell around it whose corners change sign while one of them
+    is still interpolated gets all its corners evaluated, and the nodes that flip in turn seed
+    the next round, until every cell with a sign change has exact corners.  A surface that
+    leaves the refined region (the field is steeper than assumed there) is thus followed, not
+    cut off, at the cost of a few evaluations where it does; the traced cells are refined at
+    the next level like any other.
+
+Guarantee (``bound="lipschitz"``, for a field that is deterministic per point and Lipschitz
+<= safety_factor, in object units)
     the octree grid has the sign of the dense grid at EVERY node, and both endpoints of every edge
     along which the sign changes hold exact values (a zero on that edge lies in a chain of cells
     that all pass the test, down to a finest cell having that edge), so marching cubes returns
     the same vertices and faces as on the dense grid.  A steeper field loses that guarantee: a
     part whose |g| at all corners of a coarse cell exceeds the margin is not found (e.g. a tiny
     blob near the centre of a coarse cell), while parts that the coarse samples do see are still
-    refined.  Raise ``safety_factor`` (or ``base_resolution``) for such fields.
+    refined and traced.  Raise ``safety_factor`` (or ``base_resolution``) for such fields.
 
 Units
     ``sdf_fn`` must return the SDF in object units (conventions: unit-sphere radius 1, negative
-    inside).  A network output scaled by ``conventions.SDF_SCALE`` must be divided by it first, or
-    the safety factor multiplied by it; otherwise the margin is ten times too small.
+    inside).  With ``bound="lipschitz"`` a network output scaled by ``conventions.SDF_SCALE`` must
+    be divided by it first, or the safety factor multiplied by it; otherwise the margin is ten
+    times too small.  (The local bound measures the slope and needs no such care.)
 
 numpy only.
 """
@@ -87,8 +106,15 @@ SdfFn = Callable[[np.ndarray], np.ndarray]
 #: ``progress(level_index, levels, done, total)``: points done / to do at that level.
 ProgressFn = Callable[[int, int, int, int], None]
 
-#: Default margin multiplier: the largest Lipschitz constant the refinement is exact for.
+#: bound="lipschitz": the margin multiplier, i.e. the largest Lipschitz constant the refinement
+#: is exact for.
 DEFAULT_SAFETY_FACTOR = 1.5
+#: bound="local" (the default): multiplier of the slope measured around each cell.  Measured
+#: (bench/bench_octree.py): the smallest that keeps every analytic test field, thin parts and a
+#: sub-cell blob included, identical to dense.
+LOCAL_SAFETY_FACTOR = 1.0
+#: bound="local": the finest level's certification multiplier (surface tracing backs it up).
+FINEST_SAFETY_FACTOR = 0.25
 
 _HALF_DIAGONAL = math.sqrt(3.0) / 2.0
 _TWO_CORNER_RADIUS = math.sqrt(5.0) / 2.0
@@ -291,9 +317,94 @@ def certification_margin(level_resolution: int, safety_factor: float = DEFAULT_S
     return safety_factor * _TWO_CORNER_RADIUS * h
 
 
+def _max3(a: np.ndarray) -> np.ndarray:
+    """(c, c, c) -> (c, c, c): the maximum over each cell's 3x3x3 neighbourhood (edge-clamped),
+    separably along x, y, z."""
+    out = a.copy()
+    for ax in range(3):
+        src = out.copy()
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[ax], hi[ax] = slice(0, -1), slice(1, None)
+        np.maximum(out[tuple(lo)], src[tuple(hi)], out=out[tuple(lo)])
+        np.maximum(out[tuple(hi)], src[tuple(lo)], out=out[tuple(hi)])
+    return out
+
+
+def local_slope(grid: np.ndarray) -> np.ndarray:
+    """Estimated slope of the field around each cell of a (c + 1,)*3 node grid, in sdf units per
+    object unit: (c**3,) float32, cells in linear order.
+
+    Per cell, the gradient from its corners (each axis: the mean of the cell's four edge
+    differences along it, over the edge length h), its norm, then the maximum over the cell's
+    3x3x3 neighbourhood (a kink or medial axis inside one cell averages out; its neighbours
+    still see the slope).  An exact SDF gives about 1 everywhere.
+    """
+    g = np.asarray(grid, dtype=np.float32)
+    c = g.shape[0] - 1
+    h = np.float32(2.0 * conventions.GRID_HALF_EXTENT / c)
+    sq = np.zeros((c, c, c), dtype=np.float32)
+    for ax in range(3):
+        d = np.diff(g, axis=ax)  # (c, c+1, c+1) up to the axis order
+        d = np.moveaxis(d, ax, 0)
+        mean = 0.25 * (d[:, :-1, :-1] + d[:, 1:, :-1] + d[:, :-1, 1:] + d[:, 1:, 1:])
+        sq += np.moveaxis(mean, 0, ax) ** 2
+    return (_max3(np.sqrt(sq)) / h).reshape(-1)
+
+
+def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
+    """Linear node indices of a (nodes,)*3 grid -> the linear indices (in the (nodes-1,)*3 cell
+    grid) of the up to 8 cells having each as a corner, deduplicated."""
+    cells = nodes - 1
+    i, rem = np.divmod(node_lin, nodes * nodes)
+    j, k = np.divmod(rem, nodes)
+    out = []
+    for a in (0, 1):
+        for b in (0, 1):
+            for c in (0, 1):
+                ci, cj, ck = i - a, j - b, k - c
+                ok = (ci >= 0) & (ci < cells) & (cj >= 0) & (cj < cells) & (ck >= 0) & (ck < cells)
+                out.append((ci[ok] * cells + cj[ok]) * cells + ck[ok])
+    return np.unique(np.concatenate(out))
+
+
+def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int, level_index: int,
+                   evaluator: _Evaluator, level32: np.float32, seeds: np.ndarray,
+                   offset: int) -> tuple[int, np.ndarray]:
+    """Follow the surface out of the evaluated region: every cell next to a seed node whose
+    corners change sign while some corner is not exact gets its corners evaluated, and the
+    corners that then flip sign seed the next round, until no such cell is left.
+
+    flat / exact: the level's (nodes**3,) values and exact-mask, updated in place.  seeds:
+    exact nodes whose sign differs from the coarser levels' prediction.  Returns (points
+    evaluated, the cells that were completed).  Progress continues from ``offset`` points.
+    """
+    corner_off = _offsets(nodes, (0, 1))
+    n_evaluated = 0
+    completed = []
+    while seeds.size:
+        cells_lin = _cells_around(seeds, nodes)
+        corners = _corner_lin(cells_lin, nodes - 1, 1)[:, None] + corner_off[None, :]
+        inside = flat[corners] < level32
+        mixed = inside.any(axis=1) & ~inside.all(axis=1) & ~exact[corners].all(axis=1)
+        if not mixed.any():
+            break
+        todo = corners[mixed].reshape(-1)
+        todo = np.unique(todo[~exact[todo]])
+        completed.append(cells_lin[mixed])
+        before = flat[todo] < level32
+        flat[todo] = evaluator(todo, nodes, stride, level_index, offset=offset + n_evaluated)
+        exact[todo] = True
+        n_evaluated += int(todo.size)
+        seeds = todo[before != (flat[todo] < level32)]
+    done = np.concatenate(completed) if completed else np.empty(0, dtype=np.int64)
+    return n_evaluated, done
+
+
 def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int, level_index: int,
-                  evaluator: _Evaluator, level32: np.float32, margin: np.float32 | float,
-                  want_candidates: bool) -> tuple[np.ndarray, int, np.ndarray | None, int]:
+                  evaluator: _Evaluator, level32: np.float32, margin: np.ndarray | float,
+                  want_candidates: bool, exact: np.ndarray | None = None,
+                  ) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
     """One finer level with child certification.
 
     grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells.  Returns
@@ -304,9 +415,14 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     coarse_cells = cells // 2
     grid = _upsample(grid)
     flat = grid.reshape(-1)
-    margin = np.float32(margin)
+    if exact is not None:
+        fine_exact = np.zeros((nodes,) * 3, dtype=bool)
+        fine_exact[::2, ::2, ::2] = exact
+        exact = fine_exact.reshape(-1)
+    margins = np.broadcast_to(np.asarray(margin, dtype=np.float32), refined.shape)
     # step 1: the centre of every refined cell (odd, odd, odd node)
     centre = _corner_lin(refined, coarse_cells, 2) + ((nodes + 1) * nodes + 1)
+    before_centre = flat[centre] - level32
     flat[centre] = evaluator(centre, nodes, stride, level_index, report=False)
     n_centres = int(centre.size)
     # step 2: child (a, b, c) of a refined cell has its lowest node at base + low[a, b, c] and the
@@ -317,6 +433,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     n_certified = 0
     for start in range(0, refined.size, _CELL_CHUNK):
         base = _corner_lin(refined[start:start + _CELL_CHUNK], coarse_cells, 2)
+        margin = margins[start:start + _CELL_CHUNK, None]
         g_centre = flat[base + ((nodes + 1) * nodes + 1)] - level32
         g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
         outside = (g_centre[:, None] > margin) & (g_corner > margin)
@@ -331,10 +448,11 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
             sign = np.where(outside[certified], np.float32(1), np.float32(-1))
             idx = (cert_low[:, None] + low[None, :]).reshape(-1)
             s8 = np.repeat(sign, 8)
+            m8 = np.repeat(np.broadcast_to(margin, certified.shape)[certified], 8)
             v = flat[idx] - level32
             wrong = v * s8 <= 0
             if wrong.any():
-                flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), margin)
+                flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), m8[wrong])
         n_certified += int(cert_low.size)
         unc = ~certified
         need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
@@ -348,10 +466,24 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     cube[1::2, 1::2, 1::2] = False
     lin = np.flatnonzero(need)
     del need, cube
+    before = flat[lin] - level32
     flat[lin] = evaluator(lin, nodes, stride, level_index, offset=n_centres)
     candidates = np.concatenate(uncertain_parts) if want_candidates and uncertain_parts else (
         np.empty(0, dtype=np.int64) if want_candidates else None)
-    return grid, n_centres + int(lin.size), candidates, n_certified
+    n_evaluated = n_centres + int(lin.size)
+    if exact is not None:
+        exact[centre] = True
+        exact[lin] = True
+        # nodes whose exact sign differs from what the coarser levels predicted there
+        flipped = np.concatenate([centre[(before_centre < 0) != (flat[centre] < level32)],
+                                  lin[(before < 0) != (flat[lin] < level32)]])
+        del before, before_centre
+        n_closed, closed_cells = _close_surface(flat, exact, nodes, stride, level_index, evaluator,
+                                                level32, flipped, n_evaluated)
+        n_evaluated += n_closed
+        if want_candidates and closed_cells.size:
+            candidates = np.union1d(candidates, closed_cells)
+    return grid, n_evaluated, candidates, n_certified, exact
 
 
 def evaluate_grid(
@@ -360,9 +492,11 @@ def evaluate_grid(
     base_resolution: int = 32,
     batch_points: int = 32768,
     level: float = 0.0,
-    safety_factor: float = DEFAULT_SAFETY_FACTOR,
+    safety_factor: float | None = None,
     progress: ProgressFn | None = None,
     prune: bool = True,
+    bound: str = "local",
+    finest_safety_factor: float | None = None,
 ) -> tuple[np.ndarray, OctreeStats]:
     """SDF on the reconstruction grid, evaluated coarse to fine where the surface can be.
 
@@ -372,19 +506,36 @@ def evaluate_grid(
         at ``conventions.grid_axis(resolution + 1)``.
     base_resolution: cells per axis of the dense coarsest grid (see :func:`level_resolutions`).
     level: iso level that marching cubes will extract; refinement is on |sdf - level|.
-    safety_factor: margin multiplier, i.e. the largest Lipschitz constant of sdf_fn for which the
-        result matches :func:`evaluate_dense` in sign everywhere (see the module docstring).
+    bound: how steep the field is assumed to be between samples (see the module docstring):
+        "local" (default): ``safety_factor`` x the slope measured around each cell
+        (:func:`local_slope`); "lipschitz": ``safety_factor`` itself, a global Lipschitz
+        bound, for which the result provably matches :func:`evaluate_dense` in sign everywhere.
+    safety_factor: the margin multiplier; None: :data:`LOCAL_SAFETY_FACTOR` (local) or
+        :data:`DEFAULT_SAFETY_FACTOR` (lipschitz).
+    finest_safety_factor: ("local" only) the multiplier of the finest level's child
+        certification; None: :data:`FINEST_SAFETY_FACTOR`.  The finest level refines nothing
+        further, and surface tracing completes whatever surface a tight certification cuts off.
     progress: optional ``progress(level_index, levels, done, total)`` after each batch (with
         ``prune``, from the second step of a level on; ``total`` is then the level's count).
-    prune: certify children of refined cells from their centre and corner first (see the module
-        docstring); False evaluates every node of every child (the plain octree, for comparison).
+    prune: certify children of refined cells from their centre and corner first and trace the
+        surface (see the module docstring); False evaluates every node of every child (the plain
+        octree, for comparison; ``bound`` "lipschitz" only).
 
     Returns (grid, stats): grid is (resolution+1,)*3 float32 indexed [ix, iy, iz], exact sdf_fn
     values at evaluated nodes and trilinear interpolation of the coarser level elsewhere.
     """
+    if bound not in ("local", "lipschitz"):
+        raise ValueError(f"bound must be 'local' or 'lipschitz', got {bound!r}")
+    local = bound == "local"
+    if safety_factor is None:
+        safety_factor = LOCAL_SAFETY_FACTOR if local else DEFAULT_SAFETY_FACTOR
+    if finest_safety_factor is None:
+        finest_safety_factor = FINEST_SAFETY_FACTOR if local else safety_factor
+    if local and not prune:
+        raise ValueError("prune=False (the plain octree) needs bound='lipschitz'")
     _check_args(resolution, batch_points)
-    if not safety_factor > 0:
-        raise ValueError(f"safety_factor must be > 0, got {safety_factor}")
+    if not (safety_factor > 0 and finest_safety_factor > 0):
+        raise ValueError(f"safety factors must be > 0, got {safety_factor}, {finest_safety_factor}")
     levels = level_resolutions(resolution, base_resolution)
     evaluator = _Evaluator(sdf_fn, resolution, batch_points, progress, len(levels))
     level32 = np.float32(level)
@@ -393,6 +544,7 @@ def evaluate_grid(
     grid = np.empty((0, 0, 0), dtype=np.float32)
     candidates: np.ndarray | None = None  # linear indices of the cells tested at this level
     refined = np.empty(0, dtype=np.int64)  # linear indices of the cells subdivided
+    refined_slope: np.ndarray | float = 1.0  # slope bound of each refined cell (x safety_factor)
     for li, cells in enumerate(levels):
         t0 = time.perf_counter()
         sdf0 = evaluator.sdf_seconds
@@ -401,14 +553,17 @@ def evaluate_grid(
         n_certified = 0
         if li == 0:
             grid = evaluator(None, nodes, stride, li).reshape(nodes, nodes, nodes)
+            exact = np.ones((nodes,) * 3, dtype=bool) if prune else None
             evaluated = nodes ** 3
             n_candidates = cells ** 3
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
         elif prune:
-            grid, evaluated, candidates, n_certified = _refine_level(
+            factor = safety_factor if li + 1 < len(levels) else finest_safety_factor
+            grid, evaluated, candidates, n_certified, exact = _refine_level(
                 grid, refined, cells, stride, li, evaluator, level32,
-                certification_margin(cells, safety_factor) * (1.0 + 1e-6),
-                want_candidates=li + 1 < len(levels))
+                certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope,
+                want_candidates=li + 1 < len(levels), exact=exact)
+            exact = exact.reshape((nodes,) * 3)
             n_candidates = 8 * int(refined.size)
         else:
             # Nodes of the children of refined cells, less the coarse nodes (exact, reused).
@@ -433,6 +588,7 @@ def evaluate_grid(
             # sdf - level over the corners, min |sdf - level| <= margin or a sign change is
             # exactly lo <= margin and hi >= -margin.
             margin = np.float32(refinement_margin(cells, safety_factor) * (1.0 + 1e-6))
+            slope = local_slope(grid) if local else None
             flat = grid.reshape(-1)
             corner_off = _offsets(nodes, (0, 1))
             keep = np.empty(candidates.size, dtype=bool)
@@ -441,8 +597,10 @@ def evaluate_grid(
                 corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
                 lo = corners.min(axis=1) - level32
                 hi = corners.max(axis=1) - level32
-                keep[start:start + part.size] = (lo <= margin) & (hi >= -margin)
+                m = margin if slope is None else margin * slope[part]
+                keep[start:start + part.size] = (lo <= m) & (hi >= -m)
             refined = candidates[keep]
+            refined_slope = 1.0 if slope is None else slope[refined]
 
         stats.evaluated_points += evaluated
         stats.per_level.append({

@@ -31,7 +31,8 @@ class Options:
     base_resolution: int | None = None  # None: min(32, resolution)
     batch_points: int = 16384  # measured: same speed as 32k, ~40 % less onnxruntime memory
     level: float = 0.0  # iso value in object units
-    safety_factor: float = octree.DEFAULT_SAFETY_FACTOR
+    octree_bound: str = "local"  # "local" | "lipschitz" (octree.evaluate_grid's bound)
+    safety_factor: float | None = None  # None: the bound's default
     dense: bool = False
     foreground_ratio: float | None = DEFAULT_FOREGROUND_RATIO  # None: keep the input's framing
     mask_path: Path | None = None
@@ -56,6 +57,8 @@ class Options:
             raise UsageError(f"--foreground-ratio {self.foreground_ratio}: must be in [0.1, 1]")
         if not -0.5 < self.level < 0.5:
             raise UsageError(f"--level {self.level}: must be in (-0.5, 0.5) object units")
+        if self.octree_bound not in ("local", "lipschitz"):
+            raise UsageError(f"--octree-bound {self.octree_bound!r}: choose 'local' or 'lipschitz'")
         if self.faces is not None and self.faces < 4:
             raise UsageError(f"--faces {self.faces}: must be at least 4")
         if not self.scale > 0:
@@ -177,7 +180,8 @@ def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
     else:
         grid, stats = octree.evaluate_grid(
             sdf_fn, options.resolution, options.base_resolution, options.batch_points,
-            level=options.level, safety_factor=options.safety_factor, progress=progress)
+            level=options.level, safety_factor=options.safety_factor, progress=progress,
+            bound=options.octree_bound)
     seconds["octree"] = time.perf_counter() - t
     # the octree's levels, parts of "octree" (coarse to fine, keyed by cells per axis)
     for lv in stats.per_level:

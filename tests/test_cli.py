@@ -624,6 +624,25 @@ def test_camera_file(disn, models, images, tmp_path):
 
 # ----------------------------------------------------------------------------------- no torch
 
+def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path):
+    """Start-up budget: trimesh (~0.4 s to import) is for GLB only and scipy.ndimage (~0.16 s)
+    for masks estimated without alpha; a PLY from an RGBA image needs neither."""
+    out = tmp_path / "m.ply"
+    code = textwrap.dedent(f"""
+        import sys
+        import disn_cli.app
+        rc = disn_cli.app.run(['reconstruct', {str(images['rgba_png'])!r}, '-o', {str(out)!r},
+                               '--model', {str(models['sphere'])!r}, '--resolution', '32', '-q'])
+        assert rc == 0, rc
+        print(sorted(m for m in ('trimesh', 'scipy.ndimage') if m in sys.modules))
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
+                          env=disn_env(), cwd=REPO)
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert proc.stdout.decode().split() == ["[]"]
+    assert trimesh.load(out, process=False).is_watertight
+
+
 def test_runtime_never_imports_torch(models, images, tmp_path):
     out = tmp_path / "in_process.ply"
     code = textwrap.dedent(f"""

@@ -271,7 +271,7 @@ def test_random_unions_of_small_spheres():
         centres = rng.uniform(-0.9, 0.9, size=(25, 3))
         radii = rng.uniform(0.3 * h, 3.0 * h, size=25)
         f = union(*[sphere(c, r) for c, r in zip(centres, radii, strict=True)])
-        grid, stats = evaluate_grid(f, res, base_resolution=8)
+        grid, stats = evaluate_grid(f, res, base_resolution=8, bound="lipschitz")
         dense = evaluate_dense(f, res)[0]
         np.testing.assert_array_equal(grid > 0, dense > 0)
         if (dense < 0).any():
@@ -320,7 +320,7 @@ def test_steeper_field_lipschitz_1_6():
     A safety factor >= the Lipschitz constant restores the exact result.
     """
     steep_sphere = scaled(SHAPES["sphere"], 1.6)
-    grid, _ = evaluate_grid(steep_sphere, RES)
+    grid, _ = evaluate_grid(steep_sphere, RES, bound="lipschitz")
     assert_same_mesh(grid, evaluate_dense(steep_sphere, RES)[0])
 
     tiny = sphere(COARSE_CENTRE, 0.1 * H)  # found when 1.6 (hd - r) <= 1.5 hd: r >= hd / 16
@@ -329,13 +329,13 @@ def test_steeper_field_lipschitz_1_6():
     dverts, dfaces = mesh(dense)
     assert components(dverts, dfaces) == 2
 
-    lossy, _ = evaluate_grid(f, RES)
+    lossy, _ = evaluate_grid(f, RES, bound="lipschitz")
     differ = (lossy > 0) != (dense > 0)
     assert differ.sum() == 1  # the one node inside the tiny blob
     assert dense[differ].max() < 0
     assert components(*mesh(lossy)) == 1
 
-    exact, _ = evaluate_grid(f, RES, safety_factor=1.6)
+    exact, _ = evaluate_grid(f, RES, bound="lipschitz", safety_factor=1.6)
     np.testing.assert_array_equal(exact > 0, dense > 0)
     assert_same_mesh(exact, dense)
 
@@ -398,7 +398,9 @@ def test_progress_reports_every_level():
         mine = [c for c in calls if c[0] == li]
         done = [c[2] for c in mine]
         assert done == sorted(done) and done[-1] == lv["evaluated"]
-        assert all(c[3] == lv["evaluated"] for c in mine)
+        # the total grows only while surface tracing adds points, and ends at the level's count
+        totals = [c[3] for c in mine]
+        assert totals == sorted(totals) and totals[-1] == lv["evaluated"]
 
 
 def test_wrong_output_size_and_bad_arguments():
@@ -419,3 +421,56 @@ def test_bookkeeping_is_cheap():
     evaluate_grid(SHAPES["sphere"], RES)  # warm up
     _, stats = evaluate_grid(SHAPES["sphere"], RES)
     assert stats.bookkeeping_seconds < 1.0  # ~0.01-0.02 s measured; generous for loaded CI
+
+
+# ----------------------------------------------------------------------------- the two bounds
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_lipschitz_bound_matches_dense(name, dense_grids):
+    """bound='lipschitz' (the provable mode) on exact SDFs: same sign everywhere, same mesh."""
+    grid, stats = evaluate_grid(SHAPES[name], RES, bound="lipschitz")
+    np.testing.assert_array_equal(grid > 0, dense_grids[name] > 0)
+    assert_same_mesh(grid, dense_grids[name])
+    assert stats.evaluated_points * 5 <= stats.dense_points
+
+
+@pytest.mark.parametrize("k", [0.05, 0.7, 1.6, 10.0])
+def test_local_bound_does_not_depend_on_the_field_scale(k, octree_grids):
+    """The local bound measures the slope, so any positive scale of a field gives the same
+    evaluations and the same mesh (a global Lipschitz bound must be retuned for each)."""
+    name = "big_and_tiny_sphere"
+    grid, stats = evaluate_grid(scaled(SHAPES[name], k), RES)
+    ref, ref_stats = octree_grids[name]
+    assert stats.evaluated_points == ref_stats.evaluated_points
+    np.testing.assert_array_equal(grid > 0, ref > 0)
+    assert components(*mesh(grid)) == EXPECTED_COMPONENTS[name]
+
+
+def test_local_bound_is_no_more_costly_than_lipschitz(octree_grids):
+    for name in SHAPES:
+        _, lipschitz = evaluate_grid(SHAPES[name], RES, bound="lipschitz")
+        assert octree_grids[name][1].evaluated_points < lipschitz.evaluated_points
+
+
+def test_local_bound_on_random_small_spheres():
+    """Blobs of radius 0.3-3 fine cells scattered over a very coarse base (8 cells): the local
+    bound keeps every blob of radius >= 1 fine cell; smaller ones may be lost (their few inside
+    nodes), and it never invents inside nodes."""
+    rng = np.random.default_rng(7)
+    res = 64
+    h = conventions.grid_spacing(grid_nodes(res))
+    axis = conventions.grid_axis(grid_nodes(res)).astype(np.float32)
+    pts = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+    for _ in range(3):
+        centres = rng.uniform(-0.9, 0.9, size=(25, 3))
+        radii = rng.uniform(0.3 * h, 3.0 * h, size=25)
+        f = union(*[sphere(c, r) for c, r in zip(centres, radii, strict=True)])
+        grid, stats = evaluate_grid(f, res, base_resolution=8)
+        dense = evaluate_dense(f, res)[0]
+        lost = ((grid > 0) & (dense < 0)).reshape(-1)
+        assert not ((grid < 0) & (dense > 0)).any()
+        for c, r in zip(centres, radii, strict=True):
+            mine = np.linalg.norm(pts - c, axis=1) < r
+            if r >= h:
+                assert not lost[mine].any()
+        assert stats.evaluated_points < stats.dense_points

@@ -2,9 +2,10 @@
 onnxruntime's own MatMul reaches on the same cores and threads, measured in the same run.
 
 Forms compared (same network, same parameters; see bench/variants.py):
-    shipped   export/onnx_export.py's point part (fast: split weights, projected maps)
+    shipped   export/onnx_export.py's point part (split weights; small maps sampled raw, the
+              others projected; 2-D activations, feature terms fused into the Gemms)
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
-    fast2d    the fast form with 2-D activations (Gemm fusion) and no Gather after GridSample
+    fast2d    the shipped form with every map projected (the form shipped before)
     *-fp16    the same graph converted to float16 (inputs/outputs kept float32)
     *-int8    dynamic int8 quantisation of the MatMul weights (onnxruntime.quantization)
 and session options (graph optimisation level, intra-op threads, spinning, IO binding) and
@@ -171,15 +172,15 @@ def main(argv=None) -> int:
         default=None,
         help="training checkpoint (default: the slim architecture with random weights, seed 0)",
     )
-    parser.add_argument("--points", type=int, default=32768, help="points per call for the variant table")
+    parser.add_argument("--points", type=int, default=8192, help="points per call for the variant table")
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--batches", type=int, nargs="+", default=[8192, 16384, 32768, 65536])
+    parser.add_argument("--batches", type=int, nargs="+", default=[2048, 4096, 8192, 16384, 32768])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 0], help="0 = onnxruntime default (all cores)")
     parser.add_argument("--quick", action="store_true", help="fewer repeats and rows (for development)")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats = 2
-        args.batches = [8192, 32768]
+        args.batches = [4096, 8192, 32768]
 
     import onnxruntime as ort
 
@@ -256,7 +257,7 @@ def main(argv=None) -> int:
         flops = matmul_flops_per_point(paths[name.split("-")[0]]["points"])
         gflops = flops * pps / 1e9
         err = float(np.abs(outs[name] - ref_out).max() / max(float(np.abs(ref_out).max()), 1e-12))
-        sample = sample_flops_per_point(net, "plain" if name.startswith("plain") else "fast")
+        sample = sample_flops_per_point(net, name.split("-")[0])
         rows.append([name, round(pps), flops, sample, gflops, f"{100 * gflops / peaks[th]:.0f}%", f"{err:.1e}"])
     lines += [
         f"### Point part forms ({th or 'all'} threads)",

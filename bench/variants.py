@@ -1,12 +1,11 @@
 """SDF point-part variants for the benchmarks: the shipped export plus alternative ONNX forms of
 the very same network and parameters, so that speed can be compared on equal terms.
 
-    shipped  export/onnx_export.py's SDFPointPart (the fast form, since adopted in its 2-D fused layout)
+    shipped  export/onnx_export.py's SDFPointPart: 2-D fused Gemms, maps with fewer than H/2
+             channels sampled raw (one extra Gemm), the others projected to the decoder width
     plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
-    fast2d   the fast form written for onnxruntime: 2-D (N, 3) points so that every
-             MatMul + bias + ReLU fuses into one Gemm, and a (1, 1, N, 2) sampling grid so that
-             GridSample's (1, H, 1, N) output is reshaped (free) instead of Gathered
-             ([..., 0] on the last axis is an element-by-element copy in onnxruntime)
+    fast2d   the same 2-D form with every map projected (raw=()): the form shipped before,
+             whose GridSamples sample 5 x H channels per point
 
 Every variant reads the same inputs as the shipped one except ``plain``, which needs the raw
 global feature and raw maps (its own image part is exported alongside).  Torch and onnx are
@@ -75,8 +74,9 @@ class PlainPointPart(nn.Module):
         return SDFNet.to_sdf(out, self.net.config.variant)[0]
 
 
-# The 2-D fused form was adopted by export/onnx_export.py: "fast2d" is now the shipped form.
-Fast2DPointPart = SDFPointPart
+def Fast2DPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named like the classes
+    """The shipped point part with every local map projected (no raw sampling)."""
+    return SDFPointPart(net, raw=())
 
 
 def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
@@ -113,6 +113,9 @@ def export_variants(net: SDFNet, out: Path, names=("shipped", "plain", "fast2d")
         fast_image = out / "sdf_image_fast.onnx"
         _export(SDFImagePart(net), (image,), fast_image, ["image"], ["global_term", *MAP_NAMES], None)
         feats = SDFImagePart(net)(image)
+        projected_image = out / "sdf_image_projected.onnx"
+        _export(SDFImagePart(net, raw=()), (image,), projected_image, ["image"], ["global_term", *MAP_NAMES], None)
+        projected = SDFImagePart(net, raw=())(image)
         for name in names:
             p = out / f"sdf_points_{name}.onnx"
             if name == "plain":
@@ -129,9 +132,14 @@ def export_variants(net: SDFNet, out: Path, names=("shipped", "plain", "fast2d")
                 )
                 paths[name] = {"image": plain_image, "points": p}
                 continue
-            module = SDFPointPart(net) if name == "shipped" else Fast2DPointPart(net)
-            _export(module, (points, K, RT, *feats), p, ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
-            paths[name] = {"image": fast_image, "points": p}
+            if name == "shipped":
+                _export(SDFPointPart(net), (points, K, RT, *feats), p,
+                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                paths[name] = {"image": fast_image, "points": p}
+            else:
+                _export(Fast2DPointPart(net), (points, K, RT, *projected), p,
+                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                paths[name] = {"image": projected_image, "points": p}
     (out / "variants.json").write_text(json.dumps({k: {a: str(b) for a, b in v.items()} for k, v in paths.items()}))
     return paths
 
@@ -161,11 +169,17 @@ def matmul_flops_per_point(onnx_path: Path) -> int:
 
 
 def sample_flops_per_point(net: SDFNet, form: str) -> int:
-    """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled)."""
+    """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled):
+    form "plain" samples every raw channel, "fast2d" every map projected to the decoder width,
+    "shipped" the raw maps of export.onnx_export.raw_map_indices and the others projected."""
+    from export.onnx_export import raw_map_indices
+
     enc = net.config.encoder
+    width = net.config.decoder_widths[0]
     if form == "plain":
         return 2 * 4 * enc.local_dim
-    return 2 * 4 * N_MAPS * net.config.decoder_widths[0]
+    raw = raw_map_indices(net) if form == "shipped" else ()
+    return 2 * 4 * sum(c if k in raw else width for k, c in enumerate(enc.widths))
 
 
 def inputs_for(session, image_session, image: np.ndarray, K: np.ndarray, RT: np.ndarray) -> dict:

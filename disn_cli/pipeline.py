@@ -29,7 +29,7 @@ class Options:
 
     resolution: int = 256  # cells per axis of the final grid
     base_resolution: int | None = None  # None: min(32, resolution)
-    batch_points: int = 16384  # measured: same speed as 32k, ~40 % less onnxruntime memory
+    batch_points: int = 8192  # measured (bench_decoder): 4k-8k fastest for the shipped form, least memory
     level: float = 0.0  # iso value in object units
     octree_bound: str = "local"  # "local" | "lipschitz" (octree.evaluate_grid's bound)
     safety_factor: float | None = None  # None: the bound's default

@@ -41,37 +41,91 @@ class PosePart(nn.Module):
         return self.net(image)["RT"]
 
 
+def raw_map_indices(net: SDFNet) -> tuple[int, ...]:
+    """Which local maps the point part samples raw (the others are projected once per image).
+
+    Sampling costs about the same per (point, channel) whatever the map's size (onnxruntime's
+    GridSample, ~1.1-1.6 ns; bench/bench_decoder.py), so a map of C channels sampled raw costs C
+    samples plus a C x H product per point, and projected to the decoder width H costs H
+    samples.  Raw wins when C < H / 2: conv1-3 of the slim model (16, 32, 64 channels, H = 256),
+    conv1-2 of the paper's (64, 128; H = 512).
+    """
+    if not net.uses_local:
+        return ()
+    width = net.local_stream.first.out_features
+    return tuple(k for k, c in enumerate(net.config.encoder.widths) if 2 * c < width)
+
+
 class SDFImagePart(nn.Module):
-    def __init__(self, net: SDFNet):
+    """image -> global_term (1, 1, H) and the five local maps, each (1, C_k, h_k, w_k) raw or
+    (1, H, h_k, w_k) projected by its block of the local decoder's first-layer weight
+    (``raw``: the indices sampled raw; default :func:`raw_map_indices`)."""
+
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None):
         super().__init__()
         self.net = net
+        self.raw = raw_map_indices(net) if raw is None else tuple(raw)
 
     def forward(self, image):
-        global_term, maps = self.net.projected_image_features(image)
-        if maps is None:  # the 'global' variant has no local stream: placeholder maps keep one interface
-            maps = [torch.zeros(1, 1, 1, 1)] * N_MAPS
-        return (global_term, *maps)
+        net = self.net
+        g, maps = net.encoder(image)
+        v = net.config.variant
+        if v == "one-stream":
+            global_term = F.linear(g, net.local_stream.feature_weight(0, g.shape[1]))[:, None]
+        else:
+            global_term = F.linear(g, net.global_stream.feature_weight(0, g.shape[1]))[:, None]
+        if not net.uses_local:  # the 'global' variant: placeholder maps keep one interface
+            return (global_term, *[torch.zeros(1, 1, 1, 1)] * N_MAPS)
+        offset = g.shape[1] if v == "one-stream" else 0
+        out = []
+        for k, m in enumerate(maps):
+            if k in self.raw:
+                out.append(m)
+            else:
+                w = net.local_stream.feature_weight(offset, offset + m.shape[1])
+                out.append(torch.einsum("hc,bcxy->bhxy", w, m))
+            offset += m.shape[1]
+        return (global_term, *out)
 
 
 class SDFPointPart(nn.Module):
     """points (N, 3) + camera + image part outputs -> (N,) metric SDF.
 
-    The fast form written for onnxruntime (measured in bench/bench_decoder.py): 2-D (N, C)
-    activations so that every MatMul + bias + ReLU fuses into one Gemm, and a (1, 1, N, 2)
-    sampling grid whose GridSample output (1, H, 1, N) is reshaped (free) rather than sliced
-    (a slice on the last axis is an element-by-element copy).  Same parameters and outputs as
-    SDFNet.decode_fast (tests/test_export.py checks against torch's plain form).
+    The form written for onnxruntime (measured in bench/bench_decoder.py):
+
+    * 2-D (N, C) activations, so that every MatMul + bias (+ ReLU) is one (fused) Gemm, and a
+      (1, 1, N, 2) sampling grid whose GridSample output (1, C, 1, N) is reshaped (free)
+      rather than sliced (a slice on the last axis is an element-by-element copy);
+    * the first decoder layer as Gemm(point feature, W_p, C = feature term) so that the
+      feature term's addition and the ReLU fuse into the Gemm: for the global stream the term
+      is one row (bias + W_g g); for the local stream it is the sum of the projected maps'
+      samples plus the raw maps' samples times their weight block (one more Gemm, whose
+      constant-1 column carries the bias).
+
+    Same parameters and outputs as SDFNet.decode_plain up to float rounding
+    (tests/test_export.py checks against torch's plain form).
     """
 
-    def __init__(self, net: SDFNet):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None):
         super().__init__()
         self.net = net
+        self.raw = raw_map_indices(net) if raw is None else tuple(raw)
+        if net.uses_local:
+            stream = net.local_stream
+            offset = net.config.encoder.global_dim if net.config.variant == "one-stream" else 0
+            blocks, start = [], offset
+            for k, c in enumerate(net.config.encoder.widths):
+                if k in self.raw:
+                    blocks.append(stream.feature_weight(start, start + c))
+                start += c
+            # (sum of raw channels + 1, H): the raw maps' weight blocks and the bias as last row
+            self.register_buffer("raw_weight", torch.cat([*blocks, stream.first.bias[:, None]], 1).t().detach()
+                                 if blocks else torch.zeros(0), persistent=False)
 
     @staticmethod
-    def _stream(stream, points, feature_term):
-        p = stream.point_mlp(points)
-        h = F.linear(p, stream.first.weight[:, : stream.point_dim], stream.first.bias) + feature_term
-        return stream.rest(F.relu(h))
+    def _first_layer(stream, p, term):
+        """ReLU(p W_p^T + term): the point part of the first Linear, as one Gemm with C = term."""
+        return F.relu(torch.addmm(term, p, stream.first.weight[:, : stream.point_dim].t()))
 
     def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
         net = self.net
@@ -83,16 +137,30 @@ class SDFPointPart(nn.Module):
             uvw = cam @ K[0].t()
             uv = uvw[:, :2] / uvw[:, 2:3].clamp(min=1e-6)
             grid = (uv * (2.0 / float(net.config.image_size_px)) - 1.0).clamp(-1.0, 1.0).reshape(1, 1, -1, 2)
-            local = 0
-            for m in (map0, map1, map2, map3, map4):
-                local = local + F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
-            local = local.t()
+            projected = 0
+            raw = []
+            for k, m in enumerate((map0, map1, map2, map3, map4)):
+                sample = F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
+                if k in self.raw:
+                    raw.append(sample)
+                else:
+                    projected = projected + sample
+            local = projected.t()  # (N, H)
+            if raw:
+                ones = torch.ones_like(raw[0][:1])
+                local = torch.addmm(local, torch.cat([*raw, ones], 0).t(), self.raw_weight)
+            else:
+                local = local + net.local_stream.first.bias
         if variant in ("two-stream", "binary", "global"):
-            out = out + self._stream(net.global_stream, points, global_row)
+            stream = net.global_stream
+            out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points),
+                                                      global_row + stream.first.bias))
         if variant in ("two-stream", "binary"):
-            out = out + self._stream(net.local_stream, points, local)
+            stream = net.local_stream
+            out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points), local))
         if variant == "one-stream":
-            out = self._stream(net.local_stream, points, global_row + local)
+            stream = net.local_stream
+            out = stream.rest(self._first_layer(stream, stream.point_mlp(points), global_row + local))
         if variant == "binary":
             return out[:, 1] - out[:, 0]
         return out.reshape(-1) / cv.SDF_SCALE

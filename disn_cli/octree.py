@@ -482,7 +482,9 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
                                                 level32, flipped, n_evaluated)
         n_evaluated += n_closed
         if want_candidates and closed_cells.size:
-            candidates = np.union1d(candidates, closed_cells)
+            # disjoint from the uncertain children (whose corners were all exact already) and
+            # from one another (a completed cell is never selected again)
+            candidates = np.concatenate([candidates, closed_cells])
     return grid, n_evaluated, candidates, n_certified, exact
 
 

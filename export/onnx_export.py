@@ -145,12 +145,13 @@ class SDFPointPart(nn.Module):
                     raw.append(sample)
                 else:
                     projected = projected + sample
-            local = projected.t()  # (N, H)
             if raw:
                 ones = torch.ones_like(raw[0][:1])
-                local = torch.addmm(local, torch.cat([*raw, ones], 0).t(), self.raw_weight)
+                raw_term = torch.cat([*raw, ones], 0).t()  # (N, raw channels + 1)
+                local = (raw_term @ self.raw_weight if isinstance(projected, int)
+                         else torch.addmm(projected.t(), raw_term, self.raw_weight))  # (N, H)
             else:
-                local = local + net.local_stream.first.bias
+                local = projected.t() + net.local_stream.first.bias
         if variant in ("two-stream", "binary", "global"):
             stream = net.global_stream
             out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points),

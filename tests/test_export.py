@@ -84,9 +84,12 @@ def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F81
     assert "| mean |" in (tmp_path / "results.md").read_text()
 
 
+@pytest.mark.parametrize("raw", [None, (), (0, 1, 2, 3, 4)], ids=["default-raw", "all-projected", "all-raw"])
 @pytest.mark.parametrize("variant", ["two-stream", "one-stream", "global", "binary"])
-def test_point_part_matches_plain_form_for_every_variant(variant, tmp_path):
-    from export.onnx_export import SDFImagePart, SDFPointPart, _export
+def test_point_part_matches_plain_form_for_every_variant(variant, raw, tmp_path):
+    """Every split of the maps into sampled-raw and projected (the default: fewer channels than
+    half the decoder width, here map0 only) computes the plain form's function."""
+    from export.onnx_export import SDFImagePart, SDFPointPart, _export, raw_map_indices
     from models.networks import EncoderConfig, SDFConfig, SDFNet
 
     torch.manual_seed(3)
@@ -98,10 +101,11 @@ def test_point_part_matches_plain_form_for_every_variant(variant, tmp_path):
 
     RT = torch.tensor(camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)[1], dtype=torch.float32)[None]
     points = torch.rand(700, 3) * 2 - 1
+    assert raw_map_indices(net) == ((0,) if variant != "global" else ())
     with torch.no_grad():
-        feats = SDFImagePart(net)(image)
+        feats = SDFImagePart(net, raw)(image)
         names = ["points", "K", "RT", "global_term"] + [f"map{i}" for i in range(5)]
-        _export(SDFPointPart(net), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
+        _export(SDFPointPart(net, raw), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
                 {"points": {0: "n"}, "sdf": {0: "n"}})
         ref = SDFNet.to_sdf(net(image, K, RT, points[None], fast=False), variant)[0].numpy()
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))

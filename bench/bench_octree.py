@@ -92,7 +92,7 @@ def run_field(
                 if kw is None:
                     grid, stats = octree.evaluate_dense(sdf_fn, res, batch)
                 else:
-                    grid, stats = octree.evaluate_grid(sdf_fn, res, 32, batch, **kw)
+                    grid, stats = octree.evaluate_grid(sdf_fn, res, batch_points=batch, **kw)
                 times.append(time.perf_counter() - t)
             results[name] = (float(np.median(times)), stats, surface(grid), grid > 0)
             del grid
@@ -132,7 +132,7 @@ def main(argv=None) -> int:
     parser.add_argument("--max-images", type=int, default=2, help="at most this many model inputs (dense 256 is slow)")
     parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
     parser.add_argument("--dense-max", type=int, default=256, help="largest resolution evaluated densely for the model")
-    parser.add_argument("--batch-points", type=int, default=32768)
+    parser.add_argument("--batch-points", type=int, default=8192)
     parser.add_argument("--safety", type=float, default=1.5, help="safety factor of the lipschitz methods")
     parser.add_argument("--repeats", type=int, default=3, help="repeats of the analytic octree runs (median)")
     parser.add_argument("--no-analytic", action="store_true")
@@ -192,7 +192,7 @@ def main(argv=None) -> int:
             fns[(spinning, False)] = lambda p, m=m, RT=RT, feats=feats: m.sdf(p, m.K, RT, feats)
         res = model_res[0]
         times = interleaved(
-            {k: (lambda fn=fn: octree.evaluate_grid(fn, res, 32, args.batch_points)) for k, fn in fns.items()},
+            {k: (lambda fn=fn: octree.evaluate_grid(fn, res, batch_points=args.batch_points)) for k, fn in fns.items()},
             rounds=2,
             warmup=0,
         )
@@ -209,7 +209,7 @@ def main(argv=None) -> int:
 
     print(f"Machine: {machine()}; {load_note()}")
     print(
-        f"Octree base 32 cells; octree: local bound (safety {octree.LOCAL_SAFETY_FACTOR}, finest "
+        f"Octree base {octree.DEFAULT_BASE_RESOLUTION} cells; octree: local bound (safety {octree.LOCAL_SAFETY_FACTOR}, finest "
         f"{octree.FINEST_SAFETY_FACTOR}); lipschitz methods: safety factor {args.safety}; "
         f"{args.batch_points} points per call; mesh and sign columns compare with the dense grid "
         "of the same field (else with octree-plain).\n"

@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
     parser.add_argument("--runs", type=int, default=3, help="runs per image and resolution (median)")
     parser.add_argument("--max-images", type=int, default=0, help="0: all inputs")
-    parser.add_argument("--format", default="obj")
+    parser.add_argument("--format", default="ply")
     parser.add_argument("--memory", type=int, nargs="*", default=[256, 512], help="resolutions for the peak-RSS table")
     parser.add_argument(
         "--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)"

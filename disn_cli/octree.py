@@ -115,6 +115,11 @@ DEFAULT_SAFETY_FACTOR = 1.5
 LOCAL_SAFETY_FACTOR = 1.0
 #: bound="local": the finest level's certification multiplier (surface tracing backs it up).
 FINEST_SAFETY_FACTOR = 0.25
+#: Cells per axis of the dense coarsest level.  16 rather than 32: with the local bound every
+#: analytic test field (thin plate, rods, sub-cell sphere) comes out as dense from a base of 8
+#: already, and the shipped model's fields as with 32, for ~25k fewer evaluations (a third of
+#: the 128^3 octree's coarse work; bench/bench_octree.py).
+DEFAULT_BASE_RESOLUTION = 16
 
 _HALF_DIAGONAL = math.sqrt(3.0) / 2.0
 _TWO_CORNER_RADIUS = math.sqrt(5.0) / 2.0
@@ -163,7 +168,7 @@ def grid_nodes(resolution: int) -> int:
     return int(resolution) + 1
 
 
-def level_resolutions(resolution: int, base_resolution: int = 32) -> list[int]:
+def level_resolutions(resolution: int, base_resolution: int = DEFAULT_BASE_RESOLUTION) -> list[int]:
     """Cells per axis of each level, coarse to fine, ending with ``resolution``.
 
     The coarsest is ``resolution / 2**k`` for the largest k keeping it an integer
@@ -491,7 +496,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
 def evaluate_grid(
     sdf_fn: SdfFn,
     resolution: int = 256,
-    base_resolution: int = 32,
+    base_resolution: int = DEFAULT_BASE_RESOLUTION,
     batch_points: int = 32768,
     level: float = 0.0,
     safety_factor: float | None = None,

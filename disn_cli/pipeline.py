@@ -28,7 +28,7 @@ class Options:
     """Reconstruction options (the CLI flags map 1:1 onto these)."""
 
     resolution: int = 256  # cells per axis of the final grid
-    base_resolution: int | None = None  # None: min(32, resolution)
+    base_resolution: int | None = None  # None: min(octree.DEFAULT_BASE_RESOLUTION, resolution)
     batch_points: int = 8192  # measured (bench_decoder): 4k-8k fastest for the shipped form, least memory
     level: float = 0.0  # iso value in object units
     octree_bound: str = "local"  # "local" | "lipschitz" (octree.evaluate_grid's bound)
@@ -44,7 +44,7 @@ class Options:
 
     def __post_init__(self) -> None:
         if self.base_resolution is None:
-            self.base_resolution = min(32, self.resolution)
+            self.base_resolution = min(octree.DEFAULT_BASE_RESOLUTION, self.resolution)
 
     def validate(self) -> None:
         if self.resolution < 8 or self.resolution > 1024:

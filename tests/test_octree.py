@@ -17,6 +17,7 @@ from skimage.measure import marching_cubes
 
 from disn_cli import conventions
 from disn_cli.octree import (
+    DEFAULT_BASE_RESOLUTION,
     DEFAULT_SAFETY_FACTOR,
     OctreeStats,
     evaluate_dense,
@@ -27,6 +28,9 @@ from disn_cli.octree import (
 )
 
 RES = 128
+#: The base these tests reason about (32 cells: a coarse cell is 4 fine cells); the default is
+#: coarser still (DEFAULT_BASE_RESOLUTION), test_default_base_keeps_every_part covers it.
+BASE = 32
 H = conventions.grid_spacing(grid_nodes(RES))  # fine node spacing, object units
 
 
@@ -167,14 +171,15 @@ def dense_grids():
 
 @pytest.fixture(scope="module")
 def octree_grids():
-    return {name: evaluate_grid(f, RES) for name, f in SHAPES.items()}
+    return {name: evaluate_grid(f, RES, BASE) for name, f in SHAPES.items()}
 
 
 # ----------------------------------------------------------------------------- layout
 
 def test_level_resolutions():
     assert level_resolutions(256, 32) == [32, 64, 128, 256]
-    assert level_resolutions(128) == [32, 64, 128]
+    assert level_resolutions(128) == [16, 32, 64, 128]  # the default base
+    assert level_resolutions(128, 32) == [32, 64, 128]
     assert level_resolutions(96, 32) == [48, 96]
     assert level_resolutions(40, 32) == [40]
     assert level_resolutions(16, 32) == [16]
@@ -281,7 +286,7 @@ def test_random_unions_of_small_spheres():
 
 def test_non_power_of_two_resolution():
     f = SHAPES["thin_rod"]
-    grid, stats = evaluate_grid(f, 96)
+    grid, stats = evaluate_grid(f, 96, BASE)
     assert [lv["level_resolution"] for lv in stats.per_level] == [48, 96]
     dense = evaluate_dense(f, 96)[0]
     np.testing.assert_array_equal(grid > 0, dense > 0)
@@ -362,7 +367,7 @@ def test_batches_are_bounded_and_points_never_repeat():
 
 def test_stats_add_up():
     rec = Recorder(SHAPES["torus"])
-    _, stats = evaluate_grid(rec, RES)
+    _, stats = evaluate_grid(rec, RES, BASE)
     assert isinstance(stats, OctreeStats)
     levels = stats.per_level
     assert [lv["level_resolution"] for lv in levels] == [32, 64, 128]
@@ -439,7 +444,7 @@ def test_local_bound_does_not_depend_on_the_field_scale(k, octree_grids):
     """The local bound measures the slope, so any positive scale of a field gives the same
     evaluations and the same mesh (a global Lipschitz bound must be retuned for each)."""
     name = "big_and_tiny_sphere"
-    grid, stats = evaluate_grid(scaled(SHAPES[name], k), RES)
+    grid, stats = evaluate_grid(scaled(SHAPES[name], k), RES, BASE)
     ref, ref_stats = octree_grids[name]
     assert stats.evaluated_points == ref_stats.evaluated_points
     np.testing.assert_array_equal(grid > 0, ref > 0)
@@ -448,7 +453,7 @@ def test_local_bound_does_not_depend_on_the_field_scale(k, octree_grids):
 
 def test_local_bound_is_no_more_costly_than_lipschitz(octree_grids):
     for name in SHAPES:
-        _, lipschitz = evaluate_grid(SHAPES[name], RES, bound="lipschitz")
+        _, lipschitz = evaluate_grid(SHAPES[name], RES, BASE, bound="lipschitz")
         assert octree_grids[name][1].evaluated_points < lipschitz.evaluated_points
 
 
@@ -474,3 +479,12 @@ def test_local_bound_on_random_small_spheres():
             if r >= h:
                 assert not lost[mine].any()
         assert stats.evaluated_points < stats.dense_points
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_default_base_keeps_every_part(name, dense_grids):
+    """The default (coarser) base, with the local bound: the same signs and mesh as dense."""
+    grid, stats = evaluate_grid(SHAPES[name], RES)
+    assert stats.per_level[0]["level_resolution"] == DEFAULT_BASE_RESOLUTION < BASE
+    np.testing.assert_array_equal(grid > 0, dense_grids[name] > 0)
+    assert_same_mesh(grid, dense_grids[name])

@@ -210,7 +210,8 @@ def main(argv=None) -> int:
     print(f"Machine: {machine()}; {load_note()}")
     print(
         f"Octree base {octree.DEFAULT_BASE_RESOLUTION} cells; octree: local bound (safety "
-        f"{octree.LOCAL_SAFETY_FACTOR}, finest {octree.FINEST_SAFETY_FACTOR}); lipschitz methods: safety factor {args.safety}; "
+        f"{octree.LOCAL_SAFETY_FACTOR}, finest {octree.FINEST_SAFETY_FACTOR}); "
+        f"lipschitz methods: safety factor {args.safety}; "
         f"{args.batch_points} points per call; mesh and sign columns compare with the dense grid "
         "of the same field (else with octree-plain).\n"
     )

@@ -145,13 +145,15 @@ def test_reconstruct_rgba_and_jpeg(disn, models, images, tmp_path):
         assert (np.abs(colors - np.array(rgb)) <= 30).all(axis=1).mean() > 0.4, name
 
 
+@pytest.mark.parametrize("bound", ["local", "lipschitz"])
 @pytest.mark.parametrize("shape,res", [("sphere", 96), ("torus", 96), ("plate", 128)])
-def test_octree_matches_dense(disn, models, images, tmp_path, shape, res):
+def test_octree_matches_dense(disn, models, images, tmp_path, shape, res, bound):
     recs = {}
     for mode in ("octree", "dense"):
         out = tmp_path / f"{mode}.ply"
         proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models[shape],
-                    "--resolution", res, "--json", *(["--dense"] if mode == "dense" else []))
+                    "--resolution", res, "--json", "--octree-bound", bound,
+                    *(["--dense"] if mode == "dense" else []))
         assert proc.returncode == 0, proc.stderr
         (rec,) = json_lines(proc.stdout)
         recs[mode] = (rec, load_mesh(out))
@@ -620,6 +622,13 @@ def test_camera_file(disn, models, images, tmp_path):
     assert_error(disn("reconstruct", images["disc_png"], "-o", tmp_path / "m2.obj", "--model",
                       models["sphere"], "--camera", bad), 3)
     assert not (tmp_path / "m2.obj").exists()
+
+
+def test_unknown_octree_bound_is_a_usage_error(disn, models, images, tmp_path):
+    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "m.ply", "--model",
+                models["sphere"], "--octree-bound", "exact")
+    assert "--octree-bound" in assert_error(proc, 2)
+    assert not (tmp_path / "m.ply").exists()
 
 
 # ----------------------------------------------------------------------------------- no torch

@@ -1,4 +1,4 @@
-"""Input images: loading, object masks and the square model input (numpy, Pillow, scipy).
+"""Input images: loading, object masks and the square model input (numpy, Pillow; scipy.ndimage for estimated masks).
 
 Pixel frame (the same as :mod:`disn_cli.conventions`): an image array is indexed ``[v, u]``
 (row, column) with u to the right and v down; continuous pixel coordinates put the centre of
@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageCms, ImageOps, UnidentifiedImageError
-from scipy import sparse
 
 from disn_cli.conventions import BACKGROUND_RGB, IMAGE_SIZE_PX
 from disn_cli.errors import InputError, OutputError, UsageError
@@ -599,27 +598,36 @@ def _lanczos3(x: np.ndarray) -> np.ndarray:
     return np.where(x < 3.0, out, 0.0)
 
 
-def _resample_matrix(
-    n_out: int, scale: float, offset: float, lo: int, hi: int
-) -> sparse.csr_matrix:
-    """(n_out, hi - lo) antialiased Lanczos-3 weights from source pixels lo..hi-1 to outputs.
+class _Taps:
+    """Antialiased Lanczos-3 weights from source pixels lo..hi-1 to n_out outputs, banded:
+    output k reads source pixels ``first[k] + t`` for t < taps with weight ``weights[k, t]``
+    (0 outside [lo, hi)).  numpy only: scipy.sparse would cost ~0.1 s to import per process.
 
     Output pixel k has its centre at source coordinate ``(k + 0.5) * scale + offset``.  Weights
     are normalised over the filter's full support, so source pixels outside [lo, hi) act as 0.
     """
-    support = 3.0 * max(scale, 1.0)
-    centres = (np.arange(n_out) + 0.5) * scale + offset
-    first = np.floor(centres - support - 0.5).astype(np.int64)
-    taps = int(math.ceil(2 * support)) + 2
-    j = first[:, None] + np.arange(taps)[None, :]
-    wts = _lanczos3((j + 0.5 - centres[:, None]) / max(scale, 1.0))
-    total = wts.sum(axis=1, keepdims=True)
-    wts = wts / np.where(total == 0.0, 1.0, total)
-    inside = (j >= lo) & (j < hi) & (wts != 0.0)
-    rows = np.broadcast_to(np.arange(n_out)[:, None], j.shape)[inside]
-    return sparse.csr_matrix(
-        (wts[inside].astype(np.float32), (rows, j[inside] - lo)), shape=(n_out, hi - lo)
-    )
+
+    def __init__(self, n_out: int, scale: float, offset: float, lo: int, hi: int):
+        support = 3.0 * max(scale, 1.0)
+        centres = (np.arange(n_out) + 0.5) * scale + offset
+        first = np.floor(centres - support - 0.5).astype(np.int64)
+        taps = int(math.ceil(2 * support)) + 2
+        j = first[:, None] + np.arange(taps)[None, :]
+        wts = _lanczos3((j + 0.5 - centres[:, None]) / max(scale, 1.0))
+        total = wts.sum(axis=1, keepdims=True)
+        wts = wts / np.where(total == 0.0, 1.0, total)
+        inside = (j >= lo) & (j < hi)
+        self.index = np.clip(j - lo, 0, hi - lo - 1)  # (n_out, taps) rows of the source window
+        self.weights = np.where(inside, wts, 0.0).astype(np.float32)
+
+    def apply(self, src: np.ndarray) -> np.ndarray:
+        """(hi - lo, M) float32 -> (n_out, M) float32: the weighted sums, tap by tap."""
+        out = np.zeros((self.index.shape[0], src.shape[1]), np.float32)
+        for t in range(self.index.shape[1]):
+            w = self.weights[:, t]
+            if w.any():
+                out += w[:, None] * src[self.index[:, t]]
+        return out
 
 
 def _resample(
@@ -644,11 +652,11 @@ def _resample(
     planes = np.empty((cw, ch, 4), np.float32)
     planes[:, :, :3] = (rgb[v0:v1, u0:u1].transpose(1, 0, 2) - bg) * mt[:, :, None]
     planes[:, :, 3] = mt
-    wx = _resample_matrix(size, scale, float(offset[0]), u0, u1)
-    wy = _resample_matrix(size, scale, float(offset[1]), v0, v1)
-    b = (wx @ planes.reshape(cw, ch * 4)).reshape(size, ch, 4)  # [u_out, v_in, c]
+    wx = _Taps(size, scale, float(offset[0]), u0, u1)
+    wy = _Taps(size, scale, float(offset[1]), v0, v1)
+    b = wx.apply(planes.reshape(cw, ch * 4)).reshape(size, ch, 4)  # [u_out, v_in, c]
     b = np.ascontiguousarray(b.transpose(1, 0, 2)).reshape(ch, size * 4)
-    out = (wy @ b).reshape(size, size, 4)  # [v_out, u_out, c]
+    out = wy.apply(b).reshape(size, size, 4)  # [v_out, u_out, c]
     return np.asarray(out, dtype=np.float32)
 
 

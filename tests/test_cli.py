@@ -634,8 +634,9 @@ def test_unknown_octree_bound_is_a_usage_error(disn, models, images, tmp_path):
 # ----------------------------------------------------------------------------------- no torch
 
 def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path):
-    """Start-up budget: trimesh (~0.4 s to import) is for GLB only and scipy.ndimage (~0.16 s)
-    for masks estimated without alpha; a PLY from an RGBA image needs neither."""
+    """Start-up budget: trimesh (~0.4 s to import) is for GLB only, scipy.ndimage (~0.16 s) for
+    masks estimated without alpha, scipy.sparse (~0.1 s) for --min-part-ratio; a PLY from an
+    RGBA image needs none of them."""
     out = tmp_path / "m.ply"
     code = textwrap.dedent(f"""
         import sys
@@ -643,7 +644,7 @@ def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path
         rc = disn_cli.app.run(['reconstruct', {str(images['rgba_png'])!r}, '-o', {str(out)!r},
                                '--model', {str(models['sphere'])!r}, '--resolution', '32', '-q'])
         assert rc == 0, rc
-        print(sorted(m for m in ('trimesh', 'scipy.ndimage') if m in sys.modules))
+        print(sorted(m for m in ('trimesh', 'scipy.ndimage', 'scipy.sparse') if m in sys.modules))
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
                           env=disn_env(), cwd=REPO)

@@ -488,3 +488,17 @@ def test_default_base_keeps_every_part(name, dense_grids):
     assert stats.per_level[0]["level_resolution"] == DEFAULT_BASE_RESOLUTION < BASE
     np.testing.assert_array_equal(grid > 0, dense_grids[name] > 0)
     assert_same_mesh(grid, dense_grids[name])
+
+
+def test_local_slope_of_a_linear_field_is_its_gradient_norm():
+    from disn_cli.octree import local_slope
+
+    axis = conventions.grid_axis(33)
+    x, y, z = np.meshgrid(axis, axis, axis, indexing="ij")
+    g = np.array([0.3, -0.4, 1.2])
+    field = (g[0] * x + g[1] * y + g[2] * z).astype(np.float32)
+    slope = local_slope(field)
+    assert slope.shape == (32 ** 3,)
+    np.testing.assert_allclose(slope, np.linalg.norm(g), rtol=1e-4)
+    # a kink inside a cell (|x|) averages out there, but the neighbourhood maximum keeps 1
+    np.testing.assert_allclose(local_slope(np.abs(x).astype(np.float32)), 1.0, rtol=1e-4)

@@ -40,7 +40,8 @@ Refinement rule
       0.02 of zero), where a global bound refines a thick shell around every surface.  The
       local bound follows the field's own scale (a scaled field gives the same octree) and,
       with surface tracing below, gave meshes identical to dense on every analytic test field
-      and on the shipped model's fields (bench/bench_octree.py) for 2-3x fewer evaluations.
+      and on the shipped model's fields (bench/bench_octree_fields.py) for 1.3-3.4x fewer
+      evaluations.
       It is measured, not proved: a blob smaller than a fine cell that no sample comes near
       can be lost (tests/test_octree.py shows which).
 
@@ -58,7 +59,7 @@ Child certification (``prune=True``, the default)
     its other nodes are not evaluated (their interpolated values get that sign where they lack
     it) and it is not refined further.  Only the nodes of the remaining (uncertain) children are
     evaluated, and only those children are tested for the next level.  With the local bound the
-    finest level certifies with ``finest_safety_factor`` (default 0.25) instead: nothing is
+    finest level certifies with ``finest_safety_factor`` (default 0.5) instead: nothing is
     refined after it, and tracing completes any surface that the tighter test cuts off.
     ``prune=False`` evaluates every node of every child (lipschitz bound only, for comparison).
 
@@ -114,7 +115,9 @@ DEFAULT_SAFETY_FACTOR = 1.5
 #: sub-cell blob included, identical to dense.
 LOCAL_SAFETY_FACTOR = 1.0
 #: bound="local": the finest level's certification multiplier (surface tracing backs it up).
-FINEST_SAFETY_FACTOR = 0.25
+#: 0.25 saved another 12-15 % of evaluations on the shipped model's fields but lost whole rods
+#: thinner than one fine cell that dense still sampled (tests/test_reliability.py, hypothesis).
+FINEST_SAFETY_FACTOR = 0.5
 #: Cells per axis of the dense coarsest level.  16 rather than 32: with the local bound every
 #: analytic test field (thin plate, rods, sub-cell sphere) comes out as dense from a base of 8
 #: already, and the shipped model's fields as with 32, for ~25k fewer evaluations (a third of

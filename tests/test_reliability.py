@@ -32,6 +32,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from PIL import Image, ImageDraw
 
+from disn_cli import conventions as cv
 from disn_cli import mesh as mesh_mod
 from disn_cli import octree
 from tests.conftest import REPO, disn_env, run_disn_cmd
@@ -1133,10 +1134,11 @@ def union_sdf(parts):
        resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([4, 8, 16]),
        level=st.sampled_from([0.0, 0.0, 0.02, -0.01]))
 def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, level):
+    """The lipschitz bound's guarantee: exact SDFs (1-Lipschitz) give dense's signs and mesh."""
     f = union_sdf(parts)
     base = min(base, resolution)
     grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096,
-                                       level=level)
+                                       level=level, bound="lipschitz")
     dense, _ = octree.evaluate_dense(f, resolution, batch_points=4096)
     assert grid.shape == dense.shape == (resolution + 1,) * 3
     np.testing.assert_array_equal(grid > level, dense > level)
@@ -1147,6 +1149,31 @@ def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, leve
         b = mesh_mod.extract_surface(dense, level)
         np.testing.assert_array_equal(a.faces, b.faces)
         np.testing.assert_array_equal(a.vertices, b.vertices)
+
+
+@PROPERTY
+@given(parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
+       resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([4, 8, 16]),
+       level=st.sampled_from([0.0, 0.0, 0.02, -0.01]))
+def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolution, base, level):
+    """The default (local) bound is measured, not proved: on exact SDFs it may lose a part
+    thinner than one fine cell (which the dense grid itself samples only where a node happens
+    to fall inside it), nothing else, and it never invents inside nodes."""
+    f = union_sdf(parts)
+    base = min(base, resolution)
+    grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096,
+                                       level=level)
+    dense, _ = octree.evaluate_dense(f, resolution, batch_points=4096)
+    assert not ((grid < level) & (dense >= level)).any()
+    lost = np.argwhere((grid >= level) & (dense < level))
+    if lost.size:
+        h = cv.grid_spacing(resolution + 1)
+        points = cv.grid_to_object(lost.astype(np.float64), resolution + 1)
+        thin = [p for p in parts
+                if 2 * (p[2] if p[0] == "sphere" else min(p[2])) + 2 * level < h]
+        assert thin, "a node of a part at least one cell thick was lost"
+        assert (union_sdf(thin)(points) < level).all()
+    assert stats.evaluated_points <= stats.dense_points
 
 
 _PRIMITIVES = {

@@ -42,8 +42,9 @@ Refinement rule
       with surface tracing below, gave meshes identical to dense on every analytic test field
       and on the shipped model's fields (bench/bench_octree_fields.py) for 1.3-3.4x fewer
       evaluations.
-      It is measured, not proved: a blob smaller than a fine cell that no sample comes near
-      can be lost (tests/test_octree.py shows which).
+      It is measured, not proved: a part thinner than one fine cell that no sample comes near
+      can be lost, nothing thicker (tests/test_octree.py, and the hypothesis test in
+      tests/test_reliability.py).
 
     Only children of refined cells are candidates at the next level (an octree).  Nodes of a
     candidate cell are evaluated exactly once (coarse nodes are reused, shared nodes deduplicated).

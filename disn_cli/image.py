@@ -755,15 +755,20 @@ def save_image(array: np.ndarray, path: str | os.PathLike) -> None:
     if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (3, 4))):
         raise ValueError(f"expected (H, W), (H, W, 3) or (H, W, 4), got {a.shape}")
     u8 = np.round(np.clip(np.nan_to_num(a), 0.0, 1.0) * 255.0).astype(np.uint8)
-    # atomic (hidden temporary file + rename), so that an interrupted or failed run never
-    # leaves a half-written PNG; the temporary file never outlives a failure
+    write_png_atomic(Image.fromarray(u8), path, "image")
+
+
+def write_png_atomic(picture: Image.Image, path: str | os.PathLike, what: str = "image") -> None:
+    """Save a PIL image as PNG atomically (hidden temporary file + rename), so that an
+    interrupted or failed run never leaves a half-written PNG; the temporary file never
+    outlives a failure.  Raises OutputError("<path>: cannot write the <what> ...")."""
     import secrets
 
     directory, base = os.path.split(os.path.abspath(os.fspath(path)))
     tmp = os.path.join(directory, f".{base}.{secrets.token_hex(4)}.tmp")
     try:
         try:
-            Image.fromarray(u8).save(tmp, format="PNG")
+            picture.save(tmp, format="PNG")
             os.replace(tmp, os.fspath(path))
         finally:
             if os.path.lexists(tmp):
@@ -772,8 +777,8 @@ def save_image(array: np.ndarray, path: str | os.PathLike) -> None:
                 except OSError:
                     pass
     except FileNotFoundError:
-        raise OutputError(f"{path}: cannot write the image: the folder does not exist") from None
+        raise OutputError(f"{path}: cannot write the {what}: the folder does not exist") from None
     except PermissionError:
-        raise OutputError(f"{path}: cannot write the image (permission denied)") from None
+        raise OutputError(f"{path}: cannot write the {what} (permission denied)") from None
     except OSError as exc:
-        raise OutputError(f"{path}: cannot write the image ({exc.strerror or exc})") from None
+        raise OutputError(f"{path}: cannot write the {what} ({exc.strerror or exc})") from None

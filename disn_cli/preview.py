@@ -83,22 +83,6 @@ def write_preview(result, path) -> None:
     for i, (p, label) in enumerate(zip(panels, ("input", "estimated camera", "side", "back"))):
         sheet.paste(p, (i * size, 18))
         draw.text((i * size + 4, 3), label, fill="black")
-    # atomic, with a hidden temporary file that never outlives a failure (like the meshes)
-    import os
-    import secrets
+    from disn_cli.image import write_png_atomic
 
-    from disn_cli.errors import OutputError
-
-    directory, name = os.path.split(os.path.abspath(os.fspath(path)))
-    tmp = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
-    try:
-        sheet.save(tmp, format="PNG")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write the preview ({exc.strerror or exc})") from None
-    finally:
-        if os.path.lexists(tmp):
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+    write_png_atomic(sheet, path, "preview")

@@ -416,9 +416,11 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
                   ) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
     """One finer level with child certification.
 
-    grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells.  Returns
-    (the (cells + 1)^3 grid, points evaluated, the uncertain children (this level's cells that
-    the refinement test sees; None unless ``want_candidates``), number of certified children).
+    grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells; exact:
+    that grid's exact-value mask (None: no surface tracing).  Returns (the (cells + 1)^3 grid,
+    points evaluated, the uncertain and traced children (this level's cells that the refinement
+    test sees; None unless ``want_candidates``), number of certified children, this level's
+    (nodes**3,) exact-value mask or None).
     """
     nodes = cells + 1
     coarse_cells = cells // 2

@@ -36,20 +36,10 @@ from bench.timing import interleaved, load_note, median  # noqa: E402
 def _session(path, threads=0, level="all", spinning=True):
     import onnxruntime as ort
 
-    so = ort.SessionOptions()
-    so.graph_optimization_level = {
-        "disabled": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
-        "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
-        "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
-        "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL,
-    }[level]
-    if threads:
-        so.intra_op_num_threads = threads
-    so.inter_op_num_threads = 1
-    so.log_severity_level = 3
-    if not spinning:
-        so.add_session_config_entry("session.intra_op.allow_spinning", "0")
-    return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+    from disn_cli.runtime import session_options
+
+    return ort.InferenceSession(str(path), session_options(threads, spinning, level),
+                                providers=["CPUExecutionProvider"])
 
 
 def _points(n: int, seed: int = 0) -> np.ndarray:

@@ -59,48 +59,24 @@ def main(argv=None) -> int:
         f"{' '.join(common)} || exit 1; done"
     )
     (root / "loop").mkdir()
+    def row(label, proc, wall, rss, wall_loop, rss_note=""):
+        ok = proc.returncode == 0
+        return [label, args.images, f"{wall:.1f}",
+                f"{60 * args.images / wall:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
+                f"{wall_loop / wall:.2f}x", f"{rss / 1024:.0f}{rss_note}"]
+
     proc, wall_loop, rss_loop = run_measured(["bash", "-c", loop])
-    ok = proc.returncode == 0
-    rows.append(
-        [
-            "shell loop (1 process per image)",
-            args.images,
-            f"{wall_loop:.1f}",
-            f"{60 * args.images / wall_loop:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
-            "1.00x",
-            f"{rss_loop / 1024:.0f}",
-        ]
-    )
+    rows.append(row("shell loop (1 process per image)", proc, wall_loop, rss_loop, wall_loop))
     # folder mode: one process, one model
-    proc, wall_folder, rss_folder = run_measured(
+    proc, wall, rss = run_measured(
         [*disn_command(), "reconstruct", str(folder), "-o", str(root / "folder"), *common]
     )
-    ok = proc.returncode == 0
-    rows.append(
-        [
-            "folder mode (1 process)",
-            args.images,
-            f"{wall_folder:.1f}",
-            f"{60 * args.images / wall_folder:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
-            f"{wall_loop / wall_folder:.2f}x",
-            f"{rss_folder / 1024:.0f}",
-        ]
-    )
+    rows.append(row("folder mode (1 process)", proc, wall, rss, wall_loop))
     for jobs in args.jobs:
         proc, wall, rss = run_measured(
             [*disn_command(), "reconstruct", str(folder), "-o", str(root / f"jobs{jobs}"), "--jobs", str(jobs), *common]
         )
-        ok = proc.returncode == 0
-        rows.append(
-            [
-                f"folder mode --jobs {jobs}",
-                args.images,
-                f"{wall:.1f}",
-                f"{60 * args.images / wall:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
-                f"{wall_loop / wall:.2f}x",
-                f"{rss / 1024:.0f} (largest process)",
-            ]
-        )
+        rows.append(row(f"folder mode --jobs {jobs}", proc, wall, rss, wall_loop, " (largest process)"))
 
     rss_rows = []
     for count in sorted(set(args.rss_counts + [args.images])):

@@ -70,6 +70,28 @@ def read_manifest(directory: Path) -> dict:
     return manifest
 
 
+def session_options(threads: int = 0, spinning: bool = False, optimization: str = "all"):
+    """The onnxruntime SessionOptions every disn session uses (the benchmarks vary them):
+    ``threads`` intra-op threads (0: onnxruntime's default, the physical cores), one inter-op
+    thread, quiet logging, intra-op spinning on or off, graph optimisation level
+    "disabled" | "basic" | "extended" | "all"."""
+    import onnxruntime as ort
+
+    levels = {"disabled": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
+              "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
+              "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
+              "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL}
+    options = ort.SessionOptions()
+    options.graph_optimization_level = levels[optimization]
+    if threads:
+        options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.log_severity_level = 3
+    if not spinning:
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    return options
+
+
 def available_providers() -> list[str]:
     import onnxruntime as ort
 
@@ -107,14 +129,7 @@ class Model:
             raise UsageError(f"--provider {provider}: not available in this onnxruntime "
                              f"(available: {', '.join(ort.get_available_providers())})")
         providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
-        options = ort.SessionOptions()
-        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        if threads:
-            options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
-        options.log_severity_level = 3
-        if not spinning:
-            options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        options = session_options(threads, spinning)
         self.sessions = {}
         for file in MODEL_FILES:
             try:

@@ -6,6 +6,8 @@ Forms compared (same network, same parameters; see bench/variants.py):
               others projected; 2-D activations, feature terms fused into the Gemms)
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
     fast2d    the shipped form with every map projected (the form shipped before)
+    rawall    the shipped form with every map sampled raw (fewer channels, a larger Gemm)
+    transposed  the shipped split with (channels, points) activations (no transposes)
     *-fp16    the same graph converted to float16 (inputs/outputs kept float32)
     *-int8    dynamic int8 quantisation of the MatMul weights (onnxruntime.quantization)
 and session options (graph optimisation level, intra-op threads, spinning, IO binding) and
@@ -269,7 +271,7 @@ def main(argv=None) -> int:
 
     # --- profile: where the time goes --------------------------------------------------------------
     rows = []
-    for name in ("shipped", "fast2d", "plain"):
+    for name in ("shipped", "fast2d", "plain", "rawall", "transposed"):
         prof = op_profile(forms[name]["points"], feeds_all[name], th)
         total = sum(prof.values())
         top = [f"{op} {100 * ms / total:.0f}%" for op, ms in list(prof.items())[:6]]

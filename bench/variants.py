@@ -6,6 +6,10 @@ the very same network and parameters, so that speed can be compared on equal ter
     plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
     fast2d   the same 2-D form with every map projected (raw=()): the form shipped before,
              whose GridSamples sample 5 x H channels per point
+    rawall   the same 2-D form with every map sampled raw (raw = all five): fewer channels
+             sampled (sum C_k instead of H per projected map), a larger per-point Gemm
+    transposed  the shipped split in a (channels, points) layout: every layer is W @ X (+ C),
+             GridSample's (C, N) output feeds the Gemms directly, no activation transposes
 
 Every variant reads the same inputs as the shipped one except ``plain``, which needs the raw
 global feature and raw maps (its own image part is exported alongside).  Torch and onnx are
@@ -79,6 +83,67 @@ def Fast2DPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named 
     return SDFPointPart(net, raw=())
 
 
+def RawAllPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named like the classes
+    """The shipped point part with every local map sampled raw (no projected map)."""
+    return SDFPointPart(net, raw=tuple(range(N_MAPS)))
+
+
+class TransposedPointPart(nn.Module):
+    """The shipped split (raw maps as in export.onnx_export.raw_map_indices) with activations as
+    (channels, N): each Linear is addmm(bias column, W, X), the feature terms are Gemm C inputs
+    of shape (H, N) or (H, 1).  two-stream only (the shipped variant)."""
+
+    def __init__(self, net: SDFNet):
+        super().__init__()
+        from export.onnx_export import raw_map_indices
+
+        assert net.config.variant == "two-stream"
+        self.net = net
+        self.raw = raw_map_indices(net)
+        stream = net.local_stream
+        blocks, start = [], 0
+        for k, c in enumerate(net.config.encoder.widths):
+            if k in self.raw:
+                blocks.append(stream.feature_weight(start, start + c))
+            start += c
+        # (H, raw channels + 1): the raw maps' weight blocks and the bias as last column
+        self.register_buffer("raw_weight", torch.cat([*blocks, stream.first.bias[:, None]], 1).detach(),
+                             persistent=False)
+
+    @staticmethod
+    def _mlp(seq, x):
+        for m in seq:
+            x = torch.addmm(m.bias[:, None], m.weight, x) if isinstance(m, nn.Linear) else torch.relu(x)
+        return x
+
+    def _stream(self, stream, points_t, term):
+        p = self._mlp(stream.point_mlp, points_t)
+        h = torch.relu(torch.addmm(term, stream.first.weight[:, : stream.point_dim], p))
+        return self._mlp(stream.rest, h)
+
+    def forward(self, points, K, RT, global_term, map0, map1, map2, map3, map4):
+        net = self.net
+        cam = points @ RT[0, :, :3].t() + RT[0, :, 3]
+        uvw = cam @ K[0].t()
+        uv = uvw[:, :2] / uvw[:, 2:3].clamp(min=1e-6)
+        grid = (uv * (2.0 / float(net.config.image_size_px)) - 1.0).clamp(-1.0, 1.0).reshape(1, 1, -1, 2)
+        projected, raw = 0, []
+        for k, m in enumerate((map0, map1, map2, map3, map4)):
+            sample = torch.nn.functional.grid_sample(m, grid, mode="bilinear", align_corners=False)
+            sample = sample.reshape(m.shape[1], -1)  # (C, N): GridSample's own layout
+            if k in self.raw:
+                raw.append(sample)
+            else:
+                projected = projected + sample
+        raw_cat = torch.cat([*raw, torch.ones_like(raw[0][:1])], 0)  # (raw channels + 1, N)
+        local = torch.addmm(projected, self.raw_weight, raw_cat)  # (H, N)
+        points_t = points.t()
+        stream = net.global_stream
+        out = self._stream(stream, points_t, global_term.reshape(-1, 1) + stream.first.bias[:, None])
+        out = out + self._stream(net.local_stream, points_t, local)
+        return out.reshape(-1) / cv.SDF_SCALE
+
+
 def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
     module.eval()
     with warnings.catch_warnings(), torch.no_grad():
@@ -95,7 +160,8 @@ def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
         )
 
 
-def export_variants(net: SDFNet, out: Path, names=("shipped", "plain", "fast2d")) -> dict[str, dict]:
+def export_variants(net: SDFNet, out: Path,
+                    names=("shipped", "plain", "fast2d", "rawall", "transposed")) -> dict[str, dict]:
     """Export the point part of ``net`` in each form to ``out``; returns
     {name: {"image": image-part path, "points": point-part path}}."""
     out.mkdir(parents=True, exist_ok=True)
@@ -132,10 +198,18 @@ def export_variants(net: SDFNet, out: Path, names=("shipped", "plain", "fast2d")
                 )
                 paths[name] = {"image": plain_image, "points": p}
                 continue
-            if name == "shipped":
-                _export(SDFPointPart(net), (points, K, RT, *feats), p,
+            if name in ("shipped", "transposed"):
+                part = SDFPointPart(net) if name == "shipped" else TransposedPointPart(net)
+                _export(part, (points, K, RT, *feats), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
                 paths[name] = {"image": fast_image, "points": p}
+            elif name == "rawall":
+                raw_image = out / "sdf_image_rawall.onnx"
+                every = tuple(range(N_MAPS))
+                _export(SDFImagePart(net, raw=every), (image,), raw_image, ["image"], ["global_term", *MAP_NAMES], None)
+                _export(RawAllPointPart(net), (points, K, RT, *SDFImagePart(net, raw=every)(image)), p,
+                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                paths[name] = {"image": raw_image, "points": p}
             else:
                 _export(Fast2DPointPart(net), (points, K, RT, *projected), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
@@ -161,8 +235,10 @@ def matmul_flops_per_point(onnx_path: Path) -> int:
                     consts[n.output[0]] = tuple(a.t.dims)
     flops = 0
     for n in model.graph.node:
-        if n.op_type in ("MatMul", "Gemm") and len(n.input) >= 2 and n.input[1] in consts:
-            shape = consts[n.input[1]]
+        if n.op_type in ("MatMul", "Gemm") and len(n.input) >= 2:
+            # the weight is B in the (points, channels) forms, A in the transposed one
+            weight = n.input[1] if n.input[1] in consts else n.input[0]
+            shape = consts.get(weight, ())
             if len(shape) == 2:
                 flops += 2 * int(shape[0]) * int(shape[1])
     return flops
@@ -170,15 +246,16 @@ def matmul_flops_per_point(onnx_path: Path) -> int:
 
 def sample_flops_per_point(net: SDFNet, form: str) -> int:
     """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled):
-    form "plain" samples every raw channel, "fast2d" every map projected to the decoder width,
-    "shipped" the raw maps of export.onnx_export.raw_map_indices and the others projected."""
+    form "plain" and "rawall" sample every raw channel, "fast2d" every map projected to the
+    decoder width, "shipped" and "transposed" the raw maps of
+    export.onnx_export.raw_map_indices and the others projected."""
     from export.onnx_export import raw_map_indices
 
     enc = net.config.encoder
     width = net.config.decoder_widths[0]
-    if form == "plain":
+    if form in ("plain", "rawall"):
         return 2 * 4 * enc.local_dim
-    raw = raw_map_indices(net) if form == "shipped" else ()
+    raw = raw_map_indices(net) if form in ("shipped", "transposed") else ()
     return 2 * 4 * sum(c if k in raw else width for k, c in enumerate(enc.widths))
 
 

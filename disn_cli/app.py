@@ -633,6 +633,7 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
         "model_version": model.manifest.get("model_version"),
         "variant": model.variant, "multiview": model.multiview,
         "training_steps": model.manifest.get("training_steps"),
+        "pose_training_steps": model.manifest.get("pose_training_steps", model.manifest.get("training_steps")),
         "image_size_px": model.image_size_px, "conventions_version": cv.CONVENTIONS_VERSION,
         "files": {k: {"bytes": v["bytes"], "sha256": v["sha256"][:16]} for k, v in model.manifest["files"].items()},
     }

@@ -8,7 +8,8 @@ Files written to OUT (the shipped default goes to disn_cli/weights/):
                      metric SDF (object units, negative inside; binary: logit difference)
     manifest.json    model version, files with sha256 and size, conventions version
 
-    python -m export.onnx_export --checkpoint runs/default/checkpoint.pt --out disn_cli/weights
+    python -m export.onnx_export --checkpoint runs/default/checkpoint.pt --out disn_cli/weights \
+        [--pose-checkpoint RUN/checkpoint.pt] [--weights-checkpoint models/checkpoints/default.pt]
 """
 
 from __future__ import annotations
@@ -201,10 +202,12 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
     separately, as in the paper)."""
     state = load_checkpoint(checkpoint)
     sdf_net, pose_net = build_models(state)
+    pose_steps = state.get("pose_step", state["step"])  # pose_step: a combined weights-only checkpoint
     if pose_checkpoint is not None:
         pose_state = load_checkpoint(pose_checkpoint)
         _, pose_net = build_models(pose_state)
         state = {**state, "pose_config": pose_state["pose_config"]}
+        pose_steps = pose_state["step"]
     if sdf_net is None or pose_net is None:
         raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network (or --pose-checkpoint)")
     out.mkdir(parents=True, exist_ok=True)
@@ -223,7 +226,7 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
     }
     with torch.no_grad():
         _export(PosePart(pose_net), (image,), out / "pose.onnx", ["image"], ["RT"], None)
-        _set_metadata(out / "pose.onnx", {**common, "role": "pose",
+        _set_metadata(out / "pose.onnx", {**common, "role": "pose", "training_steps": pose_steps,
                                           "parametrisation": pose_net.config.parametrisation,
                                           "config_hash": config_hash(state["pose_config"]),
                                           "config": json.dumps(state["pose_config"])})
@@ -249,9 +252,27 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
         files[name] = {"sha256": sha256_file(p), "bytes": p.stat().st_size}
     manifest = {"model_version": model_version, "conventions_version": cv.CONVENTIONS_VERSION,
                 "variant": variant, "multiview": False, "image_size_px": image_size_px,
-                "training_steps": state["step"], "files": files}
+                "training_steps": state["step"], "pose_training_steps": pose_steps, "files": files}
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
+
+
+def weights_only_checkpoint(checkpoint: Path, out: Path, pose_checkpoint: Path | None = None) -> dict:
+    """Write the shipped networks' weights-only checkpoint (``models/checkpoints/default.pt``):
+    the configs, weights, step and data position of ``checkpoint``, with the pose network taken
+    from ``pose_checkpoint`` when given (as :func:`export_checkpoint` does), and no Adam moments
+    (a run resumed from it restarts them).  Returns the state written."""
+    state = load_checkpoint(checkpoint)
+    if pose_checkpoint is not None:
+        pose_state = load_checkpoint(pose_checkpoint)
+        state = {**state, "pose_config": pose_state["pose_config"], "pose_state": pose_state["pose_state"],
+                 "pose_step": pose_state["step"]}
+    state = {**state, "opt_sdf": None, "opt_pose": None}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(out)
+    return state
 
 
 def torch_reference(checkpoint: Path):
@@ -277,9 +298,14 @@ def main(argv=None) -> int:
     parser.add_argument("--model-version", default="0.1.0")
     parser.add_argument("--pose-checkpoint", type=Path, default=None,
                         help="take the pose network from this checkpoint")
+    parser.add_argument("--weights-checkpoint", type=Path, default=None,
+                        help="also write the exported networks' weights-only checkpoint here "
+                             "(the shipped one: models/checkpoints/default.pt)")
     args = parser.parse_args(argv)
     manifest = export_checkpoint(args.checkpoint, args.out, args.model_version,
                                  pose_checkpoint=args.pose_checkpoint)
+    if args.weights_checkpoint is not None:
+        weights_only_checkpoint(args.checkpoint, args.weights_checkpoint, args.pose_checkpoint)
     print(json.dumps(manifest, indent=1))
     return 0
 

@@ -114,3 +114,37 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, tmp_path)
     got = sess.run(None, {k: v for k, v in feeds.items() if k in used})[0]
     assert got.shape == (700,)
     assert np.abs(got - ref).max() <= 1e-4
+
+
+def test_pose_from_another_run_and_weights_only_checkpoint(tiny_checkpoint, tmp_path):  # noqa: F811
+    """--pose-checkpoint ships another run's camera network (its steps in the manifest), and
+    the weights-only checkpoint of what was shipped re-exports to the same networks."""
+    from export.onnx_export import weights_only_checkpoint
+    from models.train import load_checkpoint
+
+    state = load_checkpoint(tiny_checkpoint)
+    other = {**state, "step": state["step"] + 999,
+             "pose_state": {k: v + 0.01 if v.is_floating_point() else v for k, v in state["pose_state"].items()}}
+    pose_path = tmp_path / "pose_run.pt"
+    torch.save(other, pose_path)
+
+    out = tmp_path / "swapped"
+    manifest = export_checkpoint(tiny_checkpoint, out, pose_checkpoint=pose_path)
+    assert manifest["training_steps"] == state["step"]
+    assert manifest["pose_training_steps"] == state["step"] + 999
+    image = np.random.default_rng(3).random((137, 137, 3), dtype=np.float32)
+    t_img = torch.from_numpy(image.transpose(2, 0, 1)[None].copy())
+    RT = Model(out).estimate_camera(image)
+    assert np.abs(RT - torch_reference(pose_path)[1](t_img)[0].numpy()).max() <= 1e-5
+    assert np.abs(RT - torch_reference(tiny_checkpoint)[1](t_img)[0].numpy()).max() > 1e-4
+
+    combined = tmp_path / "default.pt"
+    weights_only_checkpoint(tiny_checkpoint, combined, pose_path)
+    saved = load_checkpoint(combined)
+    assert saved["opt_sdf"] is None and saved["opt_pose"] is None
+    assert saved["pose_step"] == state["step"] + 999 and saved["step"] == state["step"]
+    assert all(torch.equal(saved["pose_state"][k], other["pose_state"][k]) for k in other["pose_state"])
+    assert all(torch.equal(saved["sdf_state"][k], state["sdf_state"][k]) for k in state["sdf_state"])
+    again = export_checkpoint(combined, tmp_path / "again")
+    assert again["pose_training_steps"] == state["step"] + 999
+    assert np.abs(Model(tmp_path / "again").estimate_camera(image) - RT).max() <= 1e-6

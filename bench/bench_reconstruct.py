@@ -11,6 +11,7 @@ octree counts and times are a worst case, not the shipped behaviour).
     python bench/bench_reconstruct.py                       # 128 + 256, 3 runs, all inputs
     python bench/bench_reconstruct.py --quick               # 128, 1 run, 2 inputs, no memory table
     python bench/bench_reconstruct.py --memory 256 512 --memory-model /tmp/sphere_model
+    python bench/bench_reconstruct.py --compare-model /tmp/model_v010   # vs a previous model
 """
 
 from __future__ import annotations
@@ -104,6 +105,9 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)"
     )
+    parser.add_argument("--compare-model", type=Path, default=None,
+                        help="another model (e.g. the previous release) run interleaved with --model, "
+                             "run for run, so that the machine's drift hits both alike")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
@@ -113,10 +117,11 @@ def main(argv=None) -> int:
     images = bench_images(limit=args.max_images or None)
     tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
 
-    per_image, per_res = [], {}
+    per_image, per_res, compared = [], {}, []
     for res in args.resolutions:
         for image in images:
             walls, recs, rss_all, error = [], [], [], None
+            other_walls, other_rec = [], None
             for _ in range(args.runs):
                 rec, wall, rss, error = reconstruct_once(
                     image, tmp / f"out.{args.format}", model, res, args.format, args.extra
@@ -126,6 +131,16 @@ def main(argv=None) -> int:
                 walls.append(wall)
                 recs.append(rec)
                 rss_all.append(rss)
+                if args.compare_model is not None:
+                    other_rec, other_wall, _, _ = reconstruct_once(
+                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, args.extra
+                    )
+                    if other_rec is not None:
+                        other_walls.append(other_wall)
+            if recs and other_walls:
+                mine, theirs = float(np.median(walls)), float(np.median(other_walls))
+                compared.append([res, short(image), f"{mine:.2f}", f"{theirs:.2f}", f"{theirs / mine:.2f}x",
+                                 recs[0]["evaluations"], other_rec["evaluations"]])
             if not recs:
                 per_image.append([res, short(image), "failed", error, "", "", "", ""])
                 continue
@@ -196,6 +211,10 @@ def main(argv=None) -> int:
             ]
         )
     print(table(["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"], rows))
+    if compared:
+        print(f"\n### {short(model)} against {short(args.compare_model)} (interleaved runs, medians)\n")
+        print(table(["cells", "input", "wall s", "compare-model wall s", "speed-up", "evaluations",
+                     "compare-model evaluations"], compared))
     print("\n### Process overhead, measured apart (fresh interpreters, median of 3)\n")
     print(table(["piece", "seconds"], [[k, v] for k, v in in_process_overhead(model).items()]))
 

@@ -44,7 +44,9 @@ Refinement rule
       evaluations.
       It is measured, not proved: a part thinner than one fine cell that no sample comes near
       can be lost, nothing thicker (tests/test_octree.py, and the hypothesis test in
-      tests/test_reliability.py).
+      tests/test_reliability.py); likewise a void thinner than one fine cell inside the solid
+      can be filled (model 0.2.0's airplane field at 256 has one: a single outside node,
+      sdf +0.0003, whose 26 neighbours are inside; the outer surface is unchanged).
 
     Only children of refined cells are candidates at the next level (an octree).  Nodes of a
     candidate cell are evaluated exactly once (coarse nodes are reused, shared nodes deduplicated).

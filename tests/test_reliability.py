@@ -1158,7 +1158,9 @@ def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, leve
 def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolution, base, level):
     """The default (local) bound is measured, not proved: on exact SDFs it may lose a part
     thinner than one fine cell (which the dense grid itself samples only where a node happens
-    to fall inside it), nothing else, and it never invents inside nodes."""
+    to fall inside it), nothing else, and it never invents inside nodes (unions of solids have
+    no voids; a void thinner than one fine cell can be filled, the mirror image of a lost part:
+    docs/PERFORMANCE.md, third session)."""
     f = union_sdf(parts)
     base = min(base, resolution)
     grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096,

@@ -95,20 +95,12 @@ class TransposedPointPart(nn.Module):
 
     def __init__(self, net: SDFNet):
         super().__init__()
-        from export.onnx_export import raw_map_indices
-
         assert net.config.variant == "two-stream"
         self.net = net
-        self.raw = raw_map_indices(net)
-        stream = net.local_stream
-        blocks, start = [], 0
-        for k, c in enumerate(net.config.encoder.widths):
-            if k in self.raw:
-                blocks.append(stream.feature_weight(start, start + c))
-            start += c
-        # (H, raw channels + 1): the raw maps' weight blocks and the bias as last column
-        self.register_buffer("raw_weight", torch.cat([*blocks, stream.first.bias[:, None]], 1).detach(),
-                             persistent=False)
+        shipped = SDFPointPart(net)
+        self.raw = shipped.raw
+        # (H, raw channels + 1): the shipped form's raw weight blocks and bias row, transposed
+        self.register_buffer("raw_weight", shipped.raw_weight.t().contiguous(), persistent=False)
 
     @staticmethod
     def _mlp(seq, x):

@@ -200,14 +200,9 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
 
     ``pose_checkpoint``: take the pose network from another run (the networks are trained
     separately, as in the paper)."""
-    state = load_checkpoint(checkpoint)
+    state = combined_state(checkpoint, pose_checkpoint)
     sdf_net, pose_net = build_models(state)
-    pose_steps = state.get("pose_step", state["step"])  # pose_step: a combined weights-only checkpoint
-    if pose_checkpoint is not None:
-        pose_state = load_checkpoint(pose_checkpoint)
-        _, pose_net = build_models(pose_state)
-        state = {**state, "pose_config": pose_state["pose_config"]}
-        pose_steps = pose_state["step"]
+    pose_steps = state.get("pose_step", state["step"])
     if sdf_net is None or pose_net is None:
         raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network (or --pose-checkpoint)")
     out.mkdir(parents=True, exist_ok=True)
@@ -257,17 +252,22 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
     return manifest
 
 
+def combined_state(checkpoint: Path, pose_checkpoint: Path | None = None) -> dict:
+    """``checkpoint``'s state with the pose network (config, weights and its step as
+    ``pose_step``) taken from ``pose_checkpoint`` when given: what the export ships."""
+    state = load_checkpoint(checkpoint)
+    if pose_checkpoint is None:
+        return state
+    pose_state = load_checkpoint(pose_checkpoint)
+    return {**state, "pose_config": pose_state["pose_config"], "pose_state": pose_state["pose_state"],
+            "pose_step": pose_state["step"]}
+
+
 def weights_only_checkpoint(checkpoint: Path, out: Path, pose_checkpoint: Path | None = None) -> dict:
     """Write the shipped networks' weights-only checkpoint (``models/checkpoints/default.pt``):
-    the configs, weights, step and data position of ``checkpoint``, with the pose network taken
-    from ``pose_checkpoint`` when given (as :func:`export_checkpoint` does), and no Adam moments
-    (a run resumed from it restarts them).  Returns the state written."""
-    state = load_checkpoint(checkpoint)
-    if pose_checkpoint is not None:
-        pose_state = load_checkpoint(pose_checkpoint)
-        state = {**state, "pose_config": pose_state["pose_config"], "pose_state": pose_state["pose_state"],
-                 "pose_step": pose_state["step"]}
-    state = {**state, "opt_sdf": None, "opt_pose": None}
+    :func:`combined_state` without the Adam moments (a run resumed from it restarts them).
+    Returns the state written."""
+    state = {**combined_state(checkpoint, pose_checkpoint), "opt_sdf": None, "opt_pose": None}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     torch.save(state, tmp)

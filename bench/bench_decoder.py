@@ -3,7 +3,10 @@ onnxruntime's own MatMul reaches on the same cores and threads, measured in the 
 
 Forms compared (same network, same parameters; see bench/variants.py):
     shipped   export/onnx_export.py's point part (split weights; small maps sampled raw, the
-              others projected; 2-D activations, feature terms fused into the Gemms)
+              others projected and merged into one map; 2-D activations, feature terms fused
+              into the Gemms)
+    separate  the shipped form with the projected maps sampled one by one (up to model 0.2.0)
+    merged3   conv1-2 raw, conv3-5 projected and merged
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
     fast2d    the shipped form with every map projected (the form shipped before)
     rawall    the shipped form with every map sampled raw (fewer channels, a larger Gemm)
@@ -140,7 +143,7 @@ def op_profile(path: Path, feeds: dict, threads: int, runs: int = 3) -> dict[str
 
 
 def derived(path: Path, kind: str) -> Path:
-    """fp16 / int8 copies of a point part."""
+    """fp16 / int8 (per-tensor) / int8pc (per-channel) copies of a point part, next to it."""
     import onnx
 
     out = path.with_name(path.stem + f"_{kind}.onnx")
@@ -149,10 +152,14 @@ def derived(path: Path, kind: str) -> Path:
 
         model = convert_float_to_float16(onnx.load(str(path)), keep_io_types=True, op_block_list=["GridSample"])
         onnx.save(model, str(out))
-    elif kind == "int8":
+    elif kind in ("int8", "int8pc"):
         from onnxruntime.quantization import QuantType, quantize_dynamic
 
-        quantize_dynamic(str(path), str(out), weight_type=QuantType.QInt8, op_types_to_quantize=["MatMul", "Gemm"])
+        # int8: one scale per weight tensor; int8pc: one per output channel
+        quantize_dynamic(str(path), str(out), weight_type=QuantType.QInt8, per_channel=kind == "int8pc",
+                         op_types_to_quantize=["MatMul", "Gemm"])
+    else:
+        raise ValueError(f"unknown precision {kind!r}: fp16 | int8 | int8pc")
     return out
 
 
@@ -271,7 +278,7 @@ def main(argv=None) -> int:
 
     # --- profile: where the time goes --------------------------------------------------------------
     rows = []
-    for name in ("shipped", "fast2d", "plain", "rawall", "transposed"):
+    for name in ("shipped", "separate", "merged3", "fast2d", "plain", "rawall", "transposed"):
         prof = op_profile(forms[name]["points"], feeds_all[name], th)
         total = sum(prof.values())
         top = [f"{op} {100 * ms / total:.0f}%" for op, ms in list(prof.items())[:6]]

@@ -19,6 +19,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import onnx
 import torch
 import torch.nn.functional as F
@@ -57,15 +58,67 @@ def raw_map_indices(net: SDFNet) -> tuple[int, ...]:
     return tuple(k for k, c in enumerate(net.config.encoder.widths) if 2 * c < width)
 
 
+def merged_map_indices(net: SDFNet, raw: tuple[int, ...]) -> tuple[int, ...]:
+    """The projected maps that the point part samples as ONE merged map (all of them, when there
+    are at least two; else none).
+
+    A projected map's contribution is its bilinear sample, so the sum of the projected maps'
+    samples is the sum of their bilinear interpolants: a function that is bilinear on every
+    cell of the union of the maps' sample grids (no map has a grid line inside such a cell).
+    That sum is therefore exactly one bilinear interpolant on the union grid, sampled once per
+    point instead of once per map (:func:`union_positions`); for the slim model conv4 and conv5
+    (17^2 and 8^2 pixels, 256 channels each) become one 27^2 map.
+    """
+    if not net.uses_local:
+        return ()
+    projected = tuple(k for k in range(N_MAPS) if k not in raw)
+    return projected if len(projected) >= 2 else ()
+
+
+def map_sizes(net: SDFNet) -> list[int]:
+    """Pixels per side of the five local maps (the encoder halves its square input, floor,
+    before each block after the first)."""
+    size, sizes = net.config.encoder.input_size_px, []
+    for k in range(N_MAPS):
+        if k:
+            size //= 2
+        sizes.append(size)
+    return sizes
+
+
+def union_positions(sizes) -> np.ndarray:
+    """(M,) float64, increasing: the normalised coordinates (GridSample, align_corners=False:
+    pixel i of a map of S pixels at (2 i + 1) / S - 1) of the pixel centres of maps of these
+    sizes along one axis, merged and deduplicated, with the clamp ends -1 and +1.
+
+    Between consecutive positions every such map's bilinear interpolant is linear along the
+    axis (zero padding included: the point part clamps its grid to [-1, 1], and from -1 to the
+    first centre a map blends its first pixel with the zero outside linearly).
+    """
+    centres = [(2.0 * np.arange(s) + 1.0) / s - 1.0 for s in sizes]
+    merged = np.concatenate([[-1.0, 1.0], *centres])
+    return np.unique(np.round(merged, 12))
+
+
 class SDFImagePart(nn.Module):
     """image -> global_term (1, 1, H) and the five local maps, each (1, C_k, h_k, w_k) raw or
     (1, H, h_k, w_k) projected by its block of the local decoder's first-layer weight
-    (``raw``: the indices sampled raw; default :func:`raw_map_indices`)."""
+    (``raw``: the indices sampled raw; default :func:`raw_map_indices`).
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None):
+    ``merge`` (default): the projected maps of :func:`merged_map_indices` are summed into one
+    (1, H, M, M) map at the nodes of their union grid (:func:`union_positions`), output in the
+    first merged slot; the other merged slots hold a (1, 1, 1, 1) zero placeholder."""
+
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = True):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
+        self.merged = merged_map_indices(net, self.raw) if merge else ()
+        if self.merged:
+            pos = torch.tensor(union_positions([map_sizes(net)[k] for k in self.merged]), dtype=torch.float32)
+            y, x = torch.meshgrid(pos, pos, indexing="ij")
+            # (1, M, M, 2) sampling grid at the union grid's nodes, [..., 0] = x (width)
+            self.register_buffer("union_grid", torch.stack([x, y], -1)[None], persistent=False)
 
     def forward(self, image):
         net = self.net
@@ -86,6 +139,14 @@ class SDFImagePart(nn.Module):
                 w = net.local_stream.feature_weight(offset, offset + m.shape[1])
                 out.append(torch.einsum("hc,bcxy->bhxy", w, m))
             offset += m.shape[1]
+        if self.merged:
+            # the merged map, at the union grid's nodes, in the first merged slot; the other
+            # merged slots get placeholders (their point-part inputs are unused and pruned)
+            merged = sum(F.grid_sample(out[k], self.union_grid, mode="bilinear", align_corners=False)
+                         for k in self.merged)
+            for k in self.merged:
+                out[k] = torch.zeros(1, 1, 1, 1)
+            out[self.merged[0]] = merged
         return (global_term, *out)
 
 
@@ -101,16 +162,30 @@ class SDFPointPart(nn.Module):
       feature term's addition and the ReLU fuse into the Gemm: for the global stream the term
       is one row (bias + W_g g); for the local stream it is the sum of the projected maps'
       samples plus the raw maps' samples times their weight block (one more Gemm, whose
-      constant-1 column carries the bias).
+      constant-1 column carries the bias);
+    * with ``merge`` (default), the projected maps as one merged map on their union grid
+      (:func:`merged_map_indices`): one GridSample of H channels per point instead of one per
+      projected map, after a per-axis coordinate remap (a few element-wise ops on (N, 2)).
+      onnxruntime's GridSample is ~5x slower with align_corners=True here, hence the remap to
+      the align_corners=False pixel convention.
 
     Same parameters and outputs as SDFNet.decode_plain up to float rounding
     (tests/test_export.py checks against torch's plain form).
     """
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = True):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
+        self.merged = merged_map_indices(net, self.raw) if merge else ()
+        if self.merged:
+            pos = union_positions([map_sizes(net)[k] for k in self.merged])
+            # union cell a = number of interior nodes <= x; its lower node and 1 / width
+            self.register_buffer("union_inner", torch.tensor(pos[1:-1], dtype=torch.float32), persistent=False)
+            self.register_buffer("union_low", torch.tensor(pos[:-1], dtype=torch.float32), persistent=False)
+            self.register_buffer("union_inv_width", torch.tensor(1.0 / np.diff(pos), dtype=torch.float32),
+                                 persistent=False)
+            self.union_nodes = len(pos)
         if net.uses_local:
             stream = net.local_stream
             offset = net.config.encoder.global_dim if net.config.variant == "one-stream" else 0
@@ -122,6 +197,14 @@ class SDFPointPart(nn.Module):
             # (sum of raw channels + 1, H): the raw maps' weight blocks and the bias as last row
             self.register_buffer("raw_weight", torch.cat([*blocks, stream.first.bias[:, None]], 1).t().detach()
                                  if blocks else torch.zeros(0), persistent=False)
+
+    def _union_grid(self, grid):
+        """(1, 1, N, 2) clamped image grid -> the same points' grid on the merged map: the
+        piecewise-linear map from image coordinates to fractional union-grid pixels, per axis."""
+        g = grid.reshape(-1, 2)
+        cell = (g.unsqueeze(-1) >= self.union_inner).sum(-1)  # (N, 2) union cell index
+        pixel = cell.to(g.dtype) + (g - self.union_low[cell]) * self.union_inv_width[cell]
+        return (pixel * (2.0 / self.union_nodes) + (1.0 / self.union_nodes - 1.0)).reshape(1, 1, -1, 2)
 
     @staticmethod
     def _first_layer(stream, p, term):
@@ -141,7 +224,13 @@ class SDFPointPart(nn.Module):
             projected = 0
             raw = []
             for k, m in enumerate((map0, map1, map2, map3, map4)):
-                sample = F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
+                if k in self.merged:
+                    if k != self.merged[0]:
+                        continue  # a placeholder: its map is part of the merged one
+                    sample = F.grid_sample(m, self._union_grid(grid), mode="bilinear",
+                                           align_corners=False).reshape(m.shape[1], -1)
+                else:
+                    sample = F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
                 if k in self.raw:
                     raw.append(sample)
                 else:

@@ -84,11 +84,14 @@ def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F81
     assert "| mean |" in (tmp_path / "results.md").read_text()
 
 
+@pytest.mark.parametrize("merge", [True, False], ids=["merged", "separate"])
 @pytest.mark.parametrize("raw", [None, (), (0, 1, 2, 3, 4)], ids=["default-raw", "all-projected", "all-raw"])
 @pytest.mark.parametrize("variant", ["two-stream", "one-stream", "global", "binary"])
-def test_point_part_matches_plain_form_for_every_variant(variant, raw, tmp_path):
+def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tmp_path):
     """Every split of the maps into sampled-raw and projected (the default: fewer channels than
-    half the decoder width, here map0 only) computes the plain form's function."""
+    half the decoder width, here map0 only), with the projected maps merged into one map on
+    their union grid or sampled one by one, computes the plain form's function - also for
+    points that project outside the image (clamped to its border)."""
     from export.onnx_export import SDFImagePart, SDFPointPart, _export, raw_map_indices
     from models.networks import EncoderConfig, SDFConfig, SDFNet
 
@@ -101,11 +104,12 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, tmp_path)
 
     RT = torch.tensor(camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)[1], dtype=torch.float32)[None]
     points = torch.rand(700, 3) * 2 - 1
+    points[:50] *= 3.0  # some project outside the image
     assert raw_map_indices(net) == ((0,) if variant != "global" else ())
     with torch.no_grad():
-        feats = SDFImagePart(net, raw)(image)
+        feats = SDFImagePart(net, raw, merge)(image)
         names = ["points", "K", "RT", "global_term"] + [f"map{i}" for i in range(5)]
-        _export(SDFPointPart(net, raw), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
+        _export(SDFPointPart(net, raw, merge), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
                 {"points": {0: "n"}, "sdf": {0: "n"}})
         ref = SDFNet.to_sdf(net(image, K, RT, points[None], fast=False), variant)[0].numpy()
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
@@ -114,6 +118,8 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, tmp_path)
     got = sess.run(None, {k: v for k, v in feeds.items() if k in used})[0]
     assert got.shape == (700,)
     assert np.abs(got - ref).max() <= 1e-4
+    if merge and raw != (0, 1, 2, 3, 4) and variant != "global":
+        assert "map4" not in used and feats[5].shape == (1, 1, 1, 1)  # merged into the first slot
 
 
 def test_pose_from_another_run_and_weights_only_checkpoint(tiny_checkpoint, tmp_path):  # noqa: F811

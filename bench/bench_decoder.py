@@ -3,9 +3,8 @@ onnxruntime's own MatMul reaches on the same cores and threads, measured in the 
 
 Forms compared (same network, same parameters; see bench/variants.py):
     shipped   export/onnx_export.py's point part (split weights; small maps sampled raw, the
-              others projected and merged into one map; 2-D activations, feature terms fused
-              into the Gemms)
-    separate  the shipped form with the projected maps sampled one by one (up to model 0.2.0)
+              others projected; 2-D activations, feature terms fused into the Gemms)
+    merged    the shipped form with the projected maps merged into one map on their union grid
     merged3   conv1-2 raw, conv3-5 projected and merged
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
     fast2d    the shipped form with every map projected (the form shipped before)
@@ -278,7 +277,7 @@ def main(argv=None) -> int:
 
     # --- profile: where the time goes --------------------------------------------------------------
     rows = []
-    for name in ("shipped", "separate", "merged3", "fast2d", "plain", "rawall", "transposed"):
+    for name in ("shipped", "merged", "merged3", "fast2d", "plain", "rawall", "transposed"):
         prof = op_profile(forms[name]["points"], feeds_all[name], th)
         total = sum(prof.values())
         top = [f"{op} {100 * ms / total:.0f}%" for op, ms in list(prof.items())[:6]]

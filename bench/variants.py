@@ -3,14 +3,13 @@ the very same network and parameters, so that speed can be compared on equal ter
 
     shipped  export/onnx_export.py's SDFPointPart: 2-D fused Gemms, maps with fewer than H/2
              channels sampled raw (one extra Gemm), the others projected to the decoder width
-             and merged into one map on their union grid (one GridSample of H channels)
-    separate the shipped split with the projected maps sampled one by one (merge=False): the
-             form shipped up to model 0.2.0
+    merged   the shipped split with the projected maps merged into one map on their union grid
+             (merge=True: one GridSample of H channels instead of one per projected map)
     merged3  conv1-2 raw, conv3-5 projected and merged (a larger union map, 61^2 for the slim
              model, fewer raw channels)
     plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
-    fast2d   the same 2-D form with every map projected and sampled one by one (raw=(),
-             merge=False): the form shipped in the first session, 5 x H channels per point
+    fast2d   the same 2-D form with every map projected and sampled one by one (raw=()): the
+             form shipped in the first session, 5 x H channels per point
     rawall   the same 2-D form with every map sampled raw (raw = all five): fewer channels
              sampled (sum C_k instead of H per projected map), a larger per-point Gemm
     transposed  the shipped split in a (channels, points) layout: every layer is W @ X (+ C),
@@ -85,7 +84,7 @@ class PlainPointPart(nn.Module):
 
 def Fast2DPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named like the classes
     """The shipped point part with every local map projected (no raw sampling), one by one."""
-    return SDFPointPart(net, raw=(), merge=False)
+    return SDFPointPart(net, raw=())
 
 
 def RawAllPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named like the classes
@@ -102,7 +101,7 @@ class TransposedPointPart(nn.Module):
         super().__init__()
         assert net.config.variant == "two-stream"
         self.net = net
-        shipped = SDFPointPart(net, merge=False)
+        shipped = SDFPointPart(net)
         self.raw = shipped.raw
         # (H, raw channels + 1): the shipped form's raw weight blocks and bias row, transposed
         self.register_buffer("raw_weight", shipped.raw_weight.t().contiguous(), persistent=False)
@@ -158,7 +157,7 @@ def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
 
 
 def export_variants(net: SDFNet, out: Path,
-                    names=("shipped", "separate", "merged3", "plain", "fast2d", "rawall", "transposed"),
+                    names=("shipped", "merged", "merged3", "plain", "fast2d", "rawall", "transposed"),
                     ) -> dict[str, dict]:
     """Export the point part of ``net`` in each form to ``out``; returns
     {name: {"image": image-part path, "points": point-part path}}."""
@@ -178,12 +177,11 @@ def export_variants(net: SDFNet, out: Path,
         _export(SDFImagePart(net), (image,), fast_image, ["image"], ["global_term", *MAP_NAMES], None)
         feats = SDFImagePart(net)(image)
         projected_image = out / "sdf_image_projected.onnx"
-        _export(SDFImagePart(net, raw=(), merge=False), (image,), projected_image, ["image"],
-                ["global_term", *MAP_NAMES], None)
-        projected = SDFImagePart(net, raw=(), merge=False)(image)
-        separate_image = out / "sdf_image_separate.onnx"
-        _export(SDFImagePart(net, merge=False), (image,), separate_image, ["image"], ["global_term", *MAP_NAMES], None)
-        separate = SDFImagePart(net, merge=False)(image)
+        _export(SDFImagePart(net, raw=()), (image,), projected_image, ["image"], ["global_term", *MAP_NAMES], None)
+        projected = SDFImagePart(net, raw=())(image)
+        merged_image = out / "sdf_image_merged.onnx"
+        _export(SDFImagePart(net, merge=True), (image,), merged_image, ["image"], ["global_term", *MAP_NAMES], None)
+        merged = SDFImagePart(net, merge=True)(image)
         for name in names:
             p = out / f"sdf_points_{name}.onnx"
             if name == "plain":
@@ -200,20 +198,21 @@ def export_variants(net: SDFNet, out: Path,
                 )
                 paths[name] = {"image": plain_image, "points": p}
                 continue
-            if name == "shipped":
-                _export(SDFPointPart(net), (points, K, RT, *feats), p,
+            if name in ("shipped", "transposed"):
+                part = SDFPointPart(net) if name == "shipped" else TransposedPointPart(net)
+                _export(part, (points, K, RT, *feats), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
                 paths[name] = {"image": fast_image, "points": p}
-            elif name in ("separate", "transposed"):
-                part = SDFPointPart(net, merge=False) if name == "separate" else TransposedPointPart(net)
-                _export(part, (points, K, RT, *separate), p,
+            elif name == "merged":
+                _export(SDFPointPart(net, merge=True), (points, K, RT, *merged), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
-                paths[name] = {"image": separate_image, "points": p}
+                paths[name] = {"image": merged_image, "points": p}
             elif name == "merged3":
                 raw3 = tuple(k for k in raw_map_indices(net) if k < 2)
                 m3_image = out / "sdf_image_merged3.onnx"
-                _export(SDFImagePart(net, raw=raw3), (image,), m3_image, ["image"], ["global_term", *MAP_NAMES], None)
-                _export(SDFPointPart(net, raw=raw3), (points, K, RT, *SDFImagePart(net, raw=raw3)(image)), p,
+                part3 = SDFImagePart(net, raw=raw3, merge=True)
+                _export(part3, (image,), m3_image, ["image"], ["global_term", *MAP_NAMES], None)
+                _export(SDFPointPart(net, raw=raw3, merge=True), (points, K, RT, *part3(image)), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
                 paths[name] = {"image": m3_image, "points": p}
             elif name == "rawall":
@@ -260,8 +259,8 @@ def matmul_flops_per_point(onnx_path: Path) -> int:
 def sample_flops_per_point(net: SDFNet, form: str) -> int:
     """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled):
     form "plain" and "rawall" sample every raw channel, "fast2d" every map projected to the
-    decoder width, "separate" and "transposed" the raw maps of
-    export.onnx_export.raw_map_indices and the others projected, "shipped" (and "merged3")
+    decoder width, "shipped" and "transposed" the raw maps of
+    export.onnx_export.raw_map_indices and the others projected, "merged" (and "merged3")
     the raw maps and one merged map of the decoder width."""
     enc = net.config.encoder
     width = net.config.decoder_widths[0]
@@ -270,7 +269,7 @@ def sample_flops_per_point(net: SDFNet, form: str) -> int:
     raw = {"fast2d": ()}.get(form, raw_map_indices(net))
     if form == "merged3":
         raw = tuple(k for k in raw if k < 2)
-    merged = merged_map_indices(net, raw) if form in ("shipped", "merged3") else ()
+    merged = merged_map_indices(net, raw) if form in ("merged", "merged3") else ()
     channels = sum(c if k in raw else width for k, c in enumerate(enc.widths) if k not in merged[1:])
     return 2 * 4 * channels
 

@@ -100,10 +100,7 @@ def available_providers() -> list[str]:
 
 @dataclass
 class ImageFeatures:
-    """The SDF image part's outputs for one image: global_term (1, 1, H) and five map slots,
-    each raw (1, C_k, h_k, w_k), projected (1, H, h_k, w_k), or the projected maps merged on their
-    union grid (1, H, M, M) in one slot with (1, 1, 1, 1) placeholders in the others (see
-    export.onnx_export.SDFImagePart)."""
+    """The SDF image part's outputs for one image: global_term (1, 1, H), maps [(1, H, h, w)]."""
 
     arrays: list[np.ndarray]
 

@@ -105,11 +105,11 @@ class SDFImagePart(nn.Module):
     (1, H, h_k, w_k) projected by its block of the local decoder's first-layer weight
     (``raw``: the indices sampled raw; default :func:`raw_map_indices`).
 
-    ``merge`` (default): the projected maps of :func:`merged_map_indices` are summed into one
+    ``merge`` (measured, not the default): the projected maps of :func:`merged_map_indices` are summed into one
     (1, H, M, M) map at the nodes of their union grid (:func:`union_positions`), output in the
     first merged slot; the other merged slots hold a (1, 1, 1, 1) zero placeholder."""
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = True):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = False):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
@@ -163,17 +163,20 @@ class SDFPointPart(nn.Module):
       is one row (bias + W_g g); for the local stream it is the sum of the projected maps'
       samples plus the raw maps' samples times their weight block (one more Gemm, whose
       constant-1 column carries the bias);
-    * with ``merge`` (default), the projected maps as one merged map on their union grid
-      (:func:`merged_map_indices`): one GridSample of H channels per point instead of one per
-      projected map, after a per-axis coordinate remap (a few element-wise ops on (N, 2)).
-      onnxruntime's GridSample is ~5x slower with align_corners=True here, hence the remap to
-      the align_corners=False pixel convention.
+    * optionally (``merge=True``; measured, not the default) the projected maps as one merged
+      map on their union grid (:func:`merged_map_indices`): one GridSample of H channels per
+      point instead of one per projected map, after a per-axis coordinate remap (a few
+      element-wise ops on (N, 2); onnxruntime's GridSample is ~5x slower with
+      align_corners=True here, hence the remap to the align_corners=False pixel convention).
+      Exact, and 7 % more points/s in bench_decoder's run() table, but no faster through the
+      pipeline's IO-bound path on grid-ordered points (247k vs 246k points/s; 0.97-1.07x end
+      to end at 256), so the shipped export keeps the maps separate (docs/PERFORMANCE.md).
 
     Same parameters and outputs as SDFNet.decode_plain up to float rounding
     (tests/test_export.py checks against torch's plain form).
     """
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = True):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = False):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)

@@ -34,8 +34,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.bench_decoder import derived  # noqa: E402
@@ -49,15 +47,14 @@ KINDS = ("fp16", "int8", "int8pc")
 def precision_model(model_dir: Path, kind: str, out_root: Path) -> Path:
     """A copy of a model directory whose sdf_points.onnx is the ``kind`` conversion, with the
     manifest's checksum updated so that runtime.Model accepts it."""
-    from disn_cli.runtime import sha256_file
+    from disn_cli.runtime import manifest_entry
 
     out = out_root / f"model_{kind}"
     shutil.copytree(model_dir, out)
     converted = derived(out / "sdf_points.onnx", kind)
     converted.replace(out / "sdf_points.onnx")
     manifest = json.loads((out / "manifest.json").read_text())
-    f = out / "sdf_points.onnx"
-    manifest["files"]["sdf_points.onnx"] = {"sha256": sha256_file(f), "bytes": f.stat().st_size}
+    manifest["files"]["sdf_points.onnx"] = manifest_entry(out / "sdf_points.onnx")
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return out
 

@@ -36,6 +36,12 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+def manifest_entry(path: Path) -> dict:
+    """A manifest's record of one model file, as :func:`read_manifest` checks it:
+    {"sha256": hex digest, "bytes": size}."""
+    return {"sha256": sha256_file(path), "bytes": path.stat().st_size}
+
+
 def read_manifest(directory: Path) -> dict:
     """The manifest of a model directory, with every listed file checked (size, sha256)."""
     path = directory / "manifest.json"

@@ -20,7 +20,7 @@ from onnx import TensorProto, helper, numpy_helper
 
 from disn_cli import camera
 from disn_cli import conventions as cv
-from disn_cli.runtime import sha256_file
+from disn_cli.runtime import manifest_entry
 
 OPSET = 17
 HIDDEN = 4
@@ -146,8 +146,7 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
                             [helper.make_tensor_value_info("sdf", TensorProto.FLOAT, ["n"])]),
           out / "sdf_points.onnx", {**meta, "role": "sdf_points"})
 
-    files = {n: {"sha256": sha256_file(out / n), "bytes": (out / n).stat().st_size}
-             for n in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")}
+    files = {n: manifest_entry(out / n) for n in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")}
     manifest = {"model_version": meta["model_version"], "conventions_version": cv.CONVENTIONS_VERSION,
                 "variant": "analytic", "multiview": False, "image_size_px": S, "files": files}
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")

@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from disn_cli import conventions as cv
-from disn_cli.runtime import sha256_file
+from disn_cli.runtime import manifest_entry
 from models.networks import PoseNet, SDFNet
 from models.train import build_models, config_hash, load_checkpoint
 
@@ -336,7 +336,7 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
     files = {}
     for name in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx"):
         p = out / name
-        files[name] = {"sha256": sha256_file(p), "bytes": p.stat().st_size}
+        files[name] = manifest_entry(p)
     manifest = {"model_version": model_version, "conventions_version": cv.CONVENTIONS_VERSION,
                 "variant": variant, "multiview": False, "image_size_px": image_size_px,
                 "training_steps": state["step"], "pose_training_steps": pose_steps, "files": files}

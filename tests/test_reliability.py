@@ -794,10 +794,10 @@ def _write_manifest(d: Path, m: dict) -> None:
 
 def _refresh_checksum(d: Path, name: str) -> None:
     """Make the manifest agree with the file again (so only a later check can catch it)."""
-    from disn_cli.runtime import sha256_file
+    from disn_cli.runtime import manifest_entry
 
     m = _manifest(d)
-    m["files"][name] = {"sha256": sha256_file(d / name), "bytes": (d / name).stat().st_size}
+    m["files"][name] = manifest_entry(d / name)
     _write_manifest(d, m)
 
 

@@ -14,9 +14,11 @@ the values do.  Per input, with the camera estimated once by the fp32 model and 
 
 Variants (the image part and the camera network stay fp32):
     fp32     the model as exported
+    shipped-int8  the model directory's own int8 point part (``--precision int8``: per-channel
+             dynamic int8, each stream's first and last layer kept fp32; export.onnx_export)
     fp16     float16 graph, float32 inputs/outputs, GridSample kept float32
-    int8     dynamic int8 MatMul/Gemm weights, one scale per tensor
-    int8pc   dynamic int8, one scale per output channel
+    int8     dynamic int8 MatMul/Gemm weights (all layers), one scale per tensor
+    int8pc   dynamic int8 (all layers), one scale per output channel
 
     python bench/bench_precision.py                          # shipped model, 128^3, 8 inputs
     python bench/bench_precision.py --resolution 256 --max-images 5 --runs 3
@@ -41,19 +43,22 @@ from bench.bench_octree import compare, surface  # noqa: E402
 from bench.common import machine, table  # noqa: E402
 from bench.timing import bench_images, default_model, load_note, median, short  # noqa: E402
 
-KINDS = ("fp16", "int8", "int8pc")
+KINDS = ("shipped-int8", "fp16", "int8", "int8pc")
 
 
 def precision_model(model_dir: Path, kind: str, out_root: Path) -> Path:
     """A copy of a model directory whose sdf_points.onnx is the ``kind`` conversion, with the
     manifest's checksum updated so that runtime.Model accepts it."""
-    from disn_cli.runtime import manifest_entry
+    from disn_cli.runtime import POINT_FILES, manifest_entry
 
     out = out_root / f"model_{kind}"
     shutil.copytree(model_dir, out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    # the copy's own int8 part is not this variant's (and derived() may write over its name)
+    manifest["files"].pop(POINT_FILES["int8"], None)
+    (out / POINT_FILES["int8"]).unlink(missing_ok=True)
     converted = derived(out / "sdf_points.onnx", kind)
     converted.replace(out / "sdf_points.onnx")
-    manifest = json.loads((out / "manifest.json").read_text())
     manifest["files"]["sdf_points.onnx"] = manifest_entry(out / "sdf_points.onnx")
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return out
@@ -76,10 +81,12 @@ def main(argv=None) -> int:
     model_dir = args.model or default_model()
     tmp = Path(tempfile.mkdtemp(prefix="disn_bench_precision_"))
     try:
-        dirs = {"fp32": model_dir}
+        models = {"fp32": Model(model_dir)}
         for kind in args.kinds:
-            dirs[kind] = precision_model(model_dir, kind, tmp)
-        models = {k: Model(d) for k, d in dirs.items()}
+            if kind == "shipped-int8":
+                models[kind] = Model(model_dir, precision="int8")
+            else:
+                models[kind] = Model(precision_model(model_dir, kind, tmp))
         opts = pipeline.Options(resolution=args.resolution, color=False)
         rows = []
         for img in bench_images(limit=args.max_images):

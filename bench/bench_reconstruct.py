@@ -12,12 +12,14 @@ octree counts and times are a worst case, not the shipped behaviour).
     python bench/bench_reconstruct.py --quick               # 128, 1 run, 2 inputs, no memory table
     python bench/bench_reconstruct.py --memory 256 512 --memory-model /tmp/sphere_model
     python bench/bench_reconstruct.py --compare-model /tmp/model_v010   # vs a previous model
+    python bench/bench_reconstruct.py --compare-extra="--precision int8"   # same model, int8 run
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 import sys
 import tempfile
@@ -108,12 +110,19 @@ def main(argv=None) -> int:
     parser.add_argument("--compare-model", type=Path, default=None,
                         help="another model (e.g. the previous release) run interleaved with --model, "
                              "run for run, so that the machine's drift hits both alike")
+    parser.add_argument("--compare-extra", default=None,
+                        help="reconstruct flags of the interleaved comparison runs (one string, e.g. "
+                             "--compare-extra='--precision int8'); without --compare-model they run "
+                             "the same model")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
     if args.quick:
         args.resolutions, args.runs, args.max_images, args.memory = [128], 1, 2, []
     model = args.model or default_model()
+    compare_extra = shlex.split(args.compare_extra) if args.compare_extra is not None else args.extra
+    if args.compare_extra is not None and args.compare_model is None:
+        args.compare_model = model
     images = bench_images(limit=args.max_images or None)
     tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
 
@@ -133,7 +142,7 @@ def main(argv=None) -> int:
                 rss_all.append(rss)
                 if args.compare_model is not None:
                     other_rec, other_wall, _, _ = reconstruct_once(
-                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, args.extra
+                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, compare_extra
                     )
                     if other_rec is not None:
                         other_walls.append(other_wall)
@@ -212,7 +221,8 @@ def main(argv=None) -> int:
         )
     print(table(["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"], rows))
     if compared:
-        print(f"\n### {short(model)} against {short(args.compare_model)} (interleaved runs, medians)\n")
+        against = short(args.compare_model) + (f" {' '.join(compare_extra)}" if compare_extra != args.extra else "")
+        print(f"\n### {short(model)} {' '.join(args.extra)} against {against} (interleaved runs, medians)\n")
         print(table(["cells", "input", "wall s", "compare-model wall s", "speed-up", "evaluations",
                      "compare-model evaluations"], compared))
     print("\n### Process overhead, measured apart (fresh interpreters, median of 3)\n")

@@ -74,10 +74,10 @@ def _error_line(message: str) -> None:
     sys.stderr.flush()
 
 
-def _load_model(model_dir: Path | None, threads: int, provider: str):
+def _load_model(model_dir: Path | None, threads: int, provider: str, precision: str = "fp32"):
     from disn_cli.runtime import Model
 
-    return Model(model_dir, threads=threads, provider=provider)
+    return Model(model_dir, threads=threads, provider=provider, precision=precision)
 
 
 @dataclass
@@ -206,12 +206,12 @@ def _worker_sigterm(signum, frame):
     os._exit(EXIT_SIGTERM)  # idle: nothing to clean up
 
 
-def _worker_init(model_dir, threads, provider, options_dict):
+def _worker_init(model_dir, threads, provider, precision, options_dict):
     from disn_cli.pipeline import Options
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
     signal.signal(signal.SIGTERM, _worker_sigterm)  # how the parent stops a run
-    _WORKER["model"] = _load_model(model_dir, threads, provider)
+    _WORKER["model"] = _load_model(model_dir, threads, provider, precision)
     _WORKER["options"] = Options(**options_dict)
 
 
@@ -265,7 +265,7 @@ def _process(job: Job, fmt: str, force: bool, save_input: Path | None, preview: 
         "seconds": round(time.perf_counter() - t0, 4),
         "stage_seconds": {k: round(v, 4) for k, v in result.seconds.items()},
         "evaluations": result.evaluations, "dense_evaluations": result.dense_evaluations,
-        "vertices": result.mesh.n_vertices, "faces": result.mesh.n_faces, "bytes": written,
+        "precision": model.precision, "vertices": result.mesh.n_vertices, "faces": result.mesh.n_faces, "bytes": written,
         "camera": result.camera_json(),
     }
 
@@ -344,6 +344,8 @@ def reconstruct(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads (0: all cores)."),
     provider: str = typer.Option("cpu", help="onnxruntime execution provider: cpu, cuda, coreml, dml."),
+    precision: str = typer.Option("fp32", help="SDF network precision: fp32 (exact) or int8 (~1.4x faster "
+                                  "octree, mesh IoU vs fp32 ~0.95-0.99; see docs/PERFORMANCE.md)."),
     jobs: int = typer.Option(1, help="Folder runs: images processed in parallel (processes)."),
     model_dir: Path | None = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -370,7 +372,8 @@ def reconstruct(
                          "(train one with python -m models.train and export it, then pass --model)")
     if folder_mode and (mask is not None or camera_file is not None) and len(jobs_list) > 1:
         raise UsageError("--mask and --camera apply to one image; run them per image")
-    model = _load_model(model_dir, threads if jobs == 1 else max(1, (threads or os.cpu_count() or 1) // jobs), provider)
+    model = _load_model(model_dir, threads if jobs == 1 else max(1, (threads or os.cpu_count() or 1) // jobs), provider,
+                        precision)
     console = _stderr_console(quiet)
     show_progress = console.is_terminal and not quiet
     _install_signal_handlers()
@@ -426,7 +429,8 @@ def reconstruct(
                 emit(rec)
 
             pool = ProcessPoolExecutor(jobs, initializer=_worker_init,
-                                       initargs=(model_dir, model_threads(threads, jobs), provider, options.__dict__))
+                                       initargs=(model_dir, model_threads(threads, jobs), provider, precision,
+                                                 options.__dict__))
             futures, consumed = [], 0
             try:
                 futures = [pool.submit(_process_in_worker, job, fmt, force,
@@ -583,6 +587,7 @@ def interpolate(
     force: bool = typer.Option(False, "--force"),
     model_dir: Path | None = typer.Option(None, "--model"),
     threads: int = typer.Option(0),
+    precision: str = typer.Option("fp32", help="SDF network precision: fp32 or int8."),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ):
     """Shape interpolation (the paper's): meshes from features interpolated between two images.
@@ -598,7 +603,7 @@ def interpolate(
         raise UsageError(f"--format {fmt}: unknown; choose from {', '.join(sorted(mesh_mod.EXPORTERS))}")
     options = Options(resolution=resolution)
     options.validate()
-    model = _load_model(model_dir, threads, "cpu")
+    model = _load_model(model_dir, threads, "cpu", precision)
     pa = prepare(image_a, str(image_a), options, model.image_size_px)
     pb = prepare(image_b, str(image_b), options, model.image_size_px)
     fa, fb = model.encode(pa.model_rgb), model.encode(pb.model_rgb)
@@ -623,7 +628,7 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
     import onnxruntime as ort
 
     from disn_cli import conventions as cv
-    from disn_cli.runtime import DEFAULT_MODEL_DIR, Model
+    from disn_cli.runtime import DEFAULT_MODEL_DIR, POINT_FILES, Model
 
     model = Model(model_dir)
     data = {
@@ -635,6 +640,7 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
         "training_steps": model.manifest.get("training_steps"),
         "pose_training_steps": model.manifest.get("pose_training_steps", model.manifest.get("training_steps")),
         "image_size_px": model.image_size_px, "conventions_version": cv.CONVENTIONS_VERSION,
+        "precisions": [k for k, f in POINT_FILES.items() if f in model.manifest["files"]],
         "files": {k: {"bytes": v["bytes"], "sha256": v["sha256"][:16]} for k, v in model.manifest["files"].items()},
     }
     print(json.dumps(data, indent=1))

@@ -1,9 +1,10 @@
 """ONNX model sessions: manifest, integrity and conventions checks, providers and threads.
 
 A model directory holds pose.onnx, sdf_image.onnx, sdf_points.onnx and manifest.json (written by
-``export/onnx_export.py``).  :class:`Model` verifies every file against the manifest's sha256,
-refuses incompatible conventions, and creates each onnxruntime session once; the CLI reuses one
-Model for every image of a run.
+``export/onnx_export.py``), and optionally sdf_points_int8.onnx, the point part with int8
+weights (``--precision int8``).  :class:`Model` verifies every listed file against the
+manifest's sha256, refuses incompatible conventions, and creates each onnxruntime session once;
+the CLI reuses one Model for every image of a run.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from disn_cli.errors import ModelError, UsageError
 
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "weights"
 MODEL_FILES = ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")
+#: The point part's file per precision: fp32 (always present, exact) and the opt-in int8 one.
+POINT_FILES = {"fp32": "sdf_points.onnx", "int8": "sdf_points_int8.onnx"}
 PROVIDERS = {
     "cpu": "CPUExecutionProvider",
     "cuda": "CUDAExecutionProvider",
@@ -62,9 +65,13 @@ def read_manifest(directory: Path) -> dict:
             f"this disn needs {cv.CONVENTIONS_VERSION!r}; re-export it with this version"
         )
     for name in MODEL_FILES:
-        f = directory / name
         if name not in files:
             raise ModelError(f"{path}: manifest does not list {name}; re-export the model")
+    for name in files:
+        if not isinstance(name, str) or Path(name).name != name or name.startswith("."):
+            raise ModelError(f"{path}: manifest lists {name!r}, not a file name in the model directory; "
+                             "re-export the model")
+        f = directory / name
         if not f.is_file():
             raise ModelError(f"{f}: model file missing; reinstall disn or re-export the model")
         entry = files[name]
@@ -119,15 +126,25 @@ class Model:
     """The three ONNX sessions of a model directory, created once and reused."""
 
     def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu",
-                 spinning: bool = False):
+                 spinning: bool = False, precision: str = "fp32"):
         """``threads``: intra-op threads (0: onnxruntime's default, the physical cores).
         ``spinning``: let idle intra-op threads busy-wait for the next operator (onnxruntime's
         default); off here, as the point part's operators are long and the numpy work between
-        calls (and any other process) then gets the cores (see docs/PERFORMANCE.md)."""
+        calls (and any other process) then gets the cores (see docs/PERFORMANCE.md).
+        ``precision``: the point part to run, a key of :data:`POINT_FILES` (int8: faster, values
+        within ~1e-2 of fp32's; docs/PERFORMANCE.md)."""
         import onnxruntime as ort
 
         self.directory = Path(directory) if directory else DEFAULT_MODEL_DIR
+        if precision not in POINT_FILES:
+            raise UsageError(f"--precision {precision!r}: unknown; choose from {', '.join(POINT_FILES)}")
         self.manifest = read_manifest(self.directory)
+        self.precision = precision
+        #: role -> the file its session was created from
+        self.files = {"pose": "pose.onnx", "sdf_image": "sdf_image.onnx", "sdf_points": POINT_FILES[precision]}
+        if self.files["sdf_points"] not in self.manifest["files"]:
+            raise UsageError(f"--precision {precision}: {self.directory} has no {precision} point part "
+                             f"({self.files['sdf_points']}); re-export the model with python -m export.onnx_export")
         name = PROVIDERS.get(provider.lower())
         if name is None:
             raise UsageError(f"--provider {provider!r}: unknown; choose from {', '.join(PROVIDERS)}")
@@ -136,19 +153,20 @@ class Model:
                              f"(available: {', '.join(ort.get_available_providers())})")
         providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
         options = session_options(threads, spinning)
+        #: role ("pose", "sdf_image", "sdf_points") -> onnxruntime session
         self.sessions = {}
-        for file in MODEL_FILES:
+        for role, file in self.files.items():
             try:
-                self.sessions[file] = ort.InferenceSession(str(self.directory / file), options, providers=providers)
+                self.sessions[role] = ort.InferenceSession(str(self.directory / file), options, providers=providers)
             except Exception as exc:  # onnxruntime raises its own exception types
                 raise ModelError(f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); "
                                  "re-export the model") from None
-        for file, session in self.sessions.items():
+        for role, session in self.sessions.items():
             version = session.get_modelmeta().custom_metadata_map.get("conventions_version")
             if version != cv.CONVENTIONS_VERSION:
-                raise ModelError(f"{self.directory / file}: conventions metadata {version!r} != "
+                raise ModelError(f"{self.directory / self.files[role]}: conventions metadata {version!r} != "
                                  f"{cv.CONVENTIONS_VERSION!r}; re-export it with this disn")
-        meta = self.sessions["sdf_points.onnx"].get_modelmeta().custom_metadata_map
+        meta = self.sessions["sdf_points"].get_modelmeta().custom_metadata_map
         self.metadata = meta
         try:
             self.image_size_px = int(meta.get("image_size_px", cv.IMAGE_SIZE_PX))
@@ -156,19 +174,19 @@ class Model:
             if not np.isfinite(self.K).all() or self.image_size_px < 16:
                 raise ValueError
         except (KeyError, ValueError, TypeError):
-            raise ModelError(f"{self.directory / 'sdf_points.onnx'}: missing or invalid intrinsics / "
+            raise ModelError(f"{self.directory / self.files['sdf_points']}: missing or invalid intrinsics / "
                              "image_size_px metadata; re-export the model") from None
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
-        expected = {"pose.onnx": ({"image"}, {"image"}), "sdf_image.onnx": ({"image"}, {"image"}),
-                    "sdf_points.onnx": ({"points"}, {"points", "K", "RT", "global_term",
-                                                           *(f"map{i}" for i in range(5))})}
-        for file, (required, allowed) in expected.items():
-            names = {i.name for i in self.sessions[file].get_inputs()}
+        expected = {"pose": ({"image"}, {"image"}), "sdf_image": ({"image"}, {"image"}),
+                    "sdf_points": ({"points"}, {"points", "K", "RT", "global_term",
+                                                *(f"map{i}" for i in range(5))})}
+        for role, (required, allowed) in expected.items():
+            names = {i.name for i in self.sessions[role].get_inputs()}
             if not required <= names <= allowed:
-                raise ModelError(f"{self.directory / file}: unexpected inputs {sorted(names)}; "
+                raise ModelError(f"{self.directory / self.files[role]}: unexpected inputs {sorted(names)}; "
                                  "not a disn model (re-export it)")
-        self._point_inputs = [i.name for i in self.sessions["sdf_points.onnx"].get_inputs()]
+        self._point_inputs = [i.name for i in self.sessions["sdf_points"].get_inputs()]
 
     @staticmethod
     def _nchw(image: np.ndarray) -> np.ndarray:
@@ -177,12 +195,12 @@ class Model:
 
     def estimate_camera(self, image: np.ndarray) -> np.ndarray:
         """(S, S, 3) model-input image -> RT (3, 4) float64 (object frame -> camera)."""
-        RT = self.sessions["pose.onnx"].run(None, {"image": self._nchw(image)})[0][0]
+        RT = self.sessions["pose"].run(None, {"image": self._nchw(image)})[0][0]
         return RT.astype(np.float64)
 
     def encode(self, image: np.ndarray) -> ImageFeatures:
         """(S, S, 3) model-input image -> the SDF image part's outputs."""
-        return ImageFeatures(self.sessions["sdf_image.onnx"].run(None, {"image": self._nchw(image)}))
+        return ImageFeatures(self.sessions["sdf_image"].run(None, {"image": self._nchw(image)}))
 
     def _point_feeds(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> dict[str, np.ndarray]:
         """The per-image inputs of the point part by name (an exporter may prune unused ones,
@@ -195,7 +213,7 @@ class Model:
     def sdf(self, points: np.ndarray, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> np.ndarray:
         """(N, 3) object-frame points -> (N,) float32 metric SDF (negative inside)."""
         feeds = {"points": np.ascontiguousarray(points, dtype=np.float32), **self._point_feeds(K, RT, features)}
-        return self.sessions["sdf_points.onnx"].run(None, feeds)[0]
+        return self.sessions["sdf_points"].run(None, feeds)[0]
 
     def sdf_function(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures):
         """A callable points (N, 3) -> (N,) SDF with the camera and features bound (for the octree).
@@ -206,7 +224,7 @@ class Model:
         :meth:`sdf` when the model's output is not one value per point.  Not re-entrant: use one
         callable per thread.
         """
-        session = self.sessions["sdf_points.onnx"]
+        session = self.sessions["sdf_points"]
         output = session.get_outputs()[0]
         if len(output.shape) != 1 or "CPUExecutionProvider" != session.get_providers()[0]:
             return lambda points: self.sdf(points, K, RT, features)

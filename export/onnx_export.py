@@ -6,6 +6,8 @@ Files written to OUT (the shipped default goes to disn_cli/weights/):
                      (the fast form's per-image part: projected feature maps)
     sdf_points.onnx  points (N, 3), RT (1, 3, 4), global_term, map0..map4 -> sdf (N,)
                      metric SDF (object units, negative inside; binary: logit difference)
+    sdf_points_int8.onnx  the same point part with int8 weights (``--precision int8``; see
+                     :func:`quantize_point_part`)
     manifest.json    model version, files with sha256 and size, conventions version
 
     python -m export.onnx_export --checkpoint runs/default/checkpoint.pt --out disn_cli/weights \
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 
@@ -26,7 +29,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from disn_cli import conventions as cv
-from disn_cli.runtime import manifest_entry
+from disn_cli.runtime import MODEL_FILES, POINT_FILES, manifest_entry
 from models.networks import PoseNet, SDFNet
 from models.train import build_models, config_hash, load_checkpoint
 
@@ -286,6 +289,41 @@ def _set_metadata(path: Path, meta: dict) -> None:
     onnx.save(model, str(path))
 
 
+def quantize_point_part(src: Path, dst: Path) -> None:
+    """Write ``src``'s point part with dynamically quantised int8 weights to ``dst``: onnxruntime's
+    dynamic quantisation of the MatMul/Gemm layers, one weight scale per output channel, the
+    activations quantised per call.
+
+    Each MLP stream's first layer (3 -> 64, on the raw coordinates) and last layer (-> 1, the
+    SDF) stay fp32: they are ~0.3 % of the FLOPs, and quantised they cost the most accuracy
+    (an 8-bit input quantises the coordinates to ~1/128 of their range, about one 256^3 cell;
+    measured on the shipped model: mean |error| 2.3e-3 -> 1.4e-3, sign flips within 0.05 of the
+    surface 1.4 % -> 0.7 %).  The metadata is ``src``'s with ``precision`` = int8.
+    """
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    model = onnx.load(str(src))
+    weights = {init.name: tuple(init.dims) for init in model.graph.initializer}
+    keep = []
+    for node in model.graph.node:
+        if node.op_type not in ("Gemm", "MatMul"):
+            continue
+        dims = [weights[i] for i in node.input[1:2] if i in weights]
+        if dims and len(dims[0]) == 2 and (3 in dims[0] or 1 in dims[0]):
+            # the quantiser first rewrites a Gemm into a MatMul named <name>_MatMul: exclude both
+            keep += [node.name, f"{node.name}_MatMul"]
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.ERROR)  # the quantiser logs a "consider pre-processing" hint per call
+    try:
+        quantize_dynamic(str(src), str(dst), weight_type=QuantType.QInt8, per_channel=True,
+                         op_types_to_quantize=["MatMul", "Gemm"], nodes_to_exclude=keep)
+    finally:
+        root.setLevel(level)
+    meta = {p.key: p.value for p in model.metadata_props}
+    _set_metadata(dst, {**meta, "precision": "int8"})
+
+
 def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
                       image_size_px: int = cv.IMAGE_SIZE_PX, pose_checkpoint: Path | None = None) -> dict:
     """Export a training checkpoint's networks to ``out``; returns the manifest.
@@ -332,9 +370,10 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
         _export(SDFPointPart(sdf_net), (points, K, RT, *feats), out / "sdf_points.onnx",
                 ["points", "K", "RT", "global_term", *map_names], ["sdf"],
                 {"points": {0: "n"}, "sdf": {0: "n"}})
-        _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points"})
+        _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points", "precision": "fp32"})
+    quantize_point_part(out / "sdf_points.onnx", out / POINT_FILES["int8"])
     files = {}
-    for name in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx"):
+    for name in (*MODEL_FILES, POINT_FILES["int8"]):
         p = out / name
         files[name] = manifest_entry(p)
     manifest = {"model_version": model_version, "conventions_version": cv.CONVENTIONS_VERSION,

@@ -24,7 +24,7 @@ def exported(tiny_checkpoint, tmp_path_factory):  # noqa: F811
 
 def test_files_metadata_and_manifest(exported):
     manifest = read_manifest(exported)
-    assert set(manifest["files"]) == {"pose.onnx", "sdf_image.onnx", "sdf_points.onnx"}
+    assert set(manifest["files"]) == {"pose.onnx", "sdf_image.onnx", "sdf_points.onnx", "sdf_points_int8.onnx"}
     for name in manifest["files"]:
         model = onnx.load(str(exported / name))
         assert model.opset_import[0].version >= 17
@@ -57,6 +57,49 @@ def test_onnxruntime_matches_torch(exported, tiny_checkpoint, tiny_dataset):  # 
         ref = sdf_ref(t_img, torch.tensor(model.K, dtype=torch.float32)[None],
                       torch.tensor(RT, dtype=torch.float32)[None], torch.from_numpy(points)).numpy()
         assert np.abs(sdf - ref).max() <= 1e-4
+
+
+def test_int8_point_part_keeps_the_coordinates_and_the_output_in_float(exported):
+    """The int8 point part quantises the inner layers only: no quantiser reads the raw
+    coordinates, and the layer writing the SDF is a float one."""
+    model = onnx.load(str(exported / "sdf_points_int8.onnx"))
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert meta["precision"] == "int8" and meta["role"] == "sdf_points"
+    fp32 = onnx.load(str(exported / "sdf_points.onnx"))
+    weights = {i.name for i in fp32.graph.initializer}
+    layers = [n for n in fp32.graph.node if n.op_type in ("Gemm", "MatMul") and n.input[1] in weights]
+    ops = [n.op_type for n in model.graph.node]
+    assert ops.count("MatMulInteger") == len(layers) - 4  # all but each stream's first and last
+    consumers = {}
+    for n in model.graph.node:
+        for i in n.input:
+            consumers.setdefault(i, []).append(n)
+    assert all(n.op_type != "DynamicQuantizeLinear" for n in consumers["points"])
+    producer = {o: n for n in model.graph.node for o in n.output}
+    # walk back from the output through element-wise ops to the last layer
+    node = producer[model.graph.output[0].name]
+    while node.op_type not in ("MatMul", "Gemm", "MatMulInteger"):
+        node = producer[node.input[0]]
+    assert node.op_type in ("MatMul", "Gemm")
+
+
+def test_int8_point_part_is_close_to_fp32(exported, tiny_dataset):  # noqa: F811
+    """The opt-in int8 model's values are within a few 1e-3 of fp32's (object units) on the
+    same camera and features, and never NaN."""
+    fp32, int8 = Model(exported), Model(exported, precision="int8")
+    assert int8.files["sdf_points"] == "sdf_points_int8.onnx" and fp32.files["sdf_points"] == "sdf_points.onnx"
+    points = (np.random.default_rng(3).random((4000, 3), dtype=np.float32) * 2 - 1) * cv.GRID_HALF_EXTENT
+    for image in _inputs(tiny_dataset):
+        RT = fp32.estimate_camera(image)
+        feats = fp32.encode(image)
+        ref = fp32.sdf(points, fp32.K, RT, feats)
+        got = int8.sdf(points, int8.K, RT, feats)
+        bound = int8.sdf_function(int8.K, RT, feats)(points)
+        assert np.isfinite(got).all() and np.array_equal(got, bound)
+        err = np.abs(got - ref)
+        spread = ref.max() - ref.min()
+        assert err.max() <= 0.05 * spread and err.mean() <= 0.01 * spread, (err.max(), err.mean(), spread)
+        assert not np.array_equal(got, ref)  # it is the quantised graph that ran
 
 
 def test_point_part_takes_any_batch_size(exported):

@@ -848,6 +848,11 @@ MODEL_FAULTS = {
                                 "not valid JSON"),
     "manifest omits a file": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
         k: v for k, v in _manifest(d)["files"].items() if k != "pose.onnx"}}), "does not list"),
+    "manifest names a path outside the folder": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
+        **_manifest(d)["files"], "../pose.onnx": _manifest(d)["files"]["pose.onnx"]}}), "not a file name"),
+    "optional int8 part listed but missing": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
+        **_manifest(d)["files"], "sdf_points_int8.onnx": _manifest(d)["files"]["sdf_points.onnx"]}}),
+        "model file missing"),
     "manifest size is a string": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
         **_manifest(d)["files"], "pose.onnx": {**_manifest(d)["files"]["pose.onnx"],
                                                "bytes": "12"}}}), "checksum"),

@@ -64,3 +64,28 @@ def test_bundled_example_reconstructs(tmp_path, name):
     foreground = model_mask > 0.5
     iou = (silhouette & foreground).sum() / (silhouette | foreground).sum()
     assert iou > 0.5, iou
+
+
+def test_int8_precision_reconstructs_close_to_fp32(tmp_path):
+    """--precision int8 runs the shipped int8 point part, and its mesh is the fp32 one up to
+    quantisation: volume IoU >= 0.9 against the fp32 mesh of the same image and resolution
+    (measured 0.94-0.99 at 128^3, docs/PERFORMANCE.md), and the same F@5 % guard against the
+    ground truth as above."""
+    from disn_cli.metrics import volume_iou
+
+    meshes = {}
+    for precision in ("fp32", "int8"):
+        out = tmp_path / f"{precision}.ply"
+        proc = subprocess.run([sys.executable, "-m", "disn_cli", "reconstruct", str(EXAMPLES / "chair.png"),
+                               "-o", str(out), "--resolution", "64", "--json", "--precision", precision],
+                              cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads(proc.stdout)["precision"] == precision
+        meshes[precision] = trimesh.load(out, force="mesh")
+    assert not np.array_equal(meshes["fp32"].vertices, meshes["int8"].vertices)
+    iou = volume_iou(meshes["fp32"], meshes["int8"])
+    assert iou >= 0.9, iou
+    proc = subprocess.run([sys.executable, "-m", "disn_cli", "evaluate", str(tmp_path / "int8.ply"),
+                           str(EXAMPLES / "chair_gt.ply")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout

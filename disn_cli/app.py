@@ -344,8 +344,8 @@ def reconstruct(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads (0: all cores)."),
     provider: str = typer.Option("cpu", help="onnxruntime execution provider: cpu, cuda, coreml, dml."),
-    precision: str = typer.Option("fp32", help="SDF network precision: fp32 (exact) or int8 (~1.4x faster "
-                                  "octree, mesh IoU vs fp32 ~0.95-0.99; see docs/PERFORMANCE.md)."),
+    precision: str = typer.Option("fp32", help="SDF network precision: fp32 (the reference) or int8 (faster "
+                                  "octree, mesh within quantisation error; docs/PERFORMANCE.md)."),
     jobs: int = typer.Option(1, help="Folder runs: images processed in parallel (processes)."),
     model_dir: Path | None = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),

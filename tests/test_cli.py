@@ -580,6 +580,7 @@ def test_info_command(disn, models):
     assert data["conventions_version"] == cv.CONVENTIONS_VERSION
     assert "CPUExecutionProvider" in data["providers"]
     assert sorted(data["files"]) == ["pose.onnx", "sdf_image.onnx", "sdf_points.onnx"]
+    assert data["precisions"] == ["fp32"]  # an analytic model has no int8 part
     assert_error(disn("info", "--model", models["torus"] / "nowhere"), 5)
 
 

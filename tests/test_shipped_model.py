@@ -24,6 +24,7 @@ def test_manifest_checks_out_and_is_small():
     manifest = read_manifest(DEFAULT_MODEL_DIR)
     total = sum(f["bytes"] for f in manifest["files"].values())
     assert total < 50e6
+    assert "sdf_points_int8.onnx" in manifest["files"]  # --precision int8 works out of the box
 
 
 @pytest.mark.parametrize("name", ["chair.png", "sofa.jpg"])

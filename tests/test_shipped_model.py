@@ -42,8 +42,9 @@ def test_bundled_example_reconstructs(tmp_path, name):
     # Regression guards on what this (under-trained) model does learn, not quality claims
     # (docs/MODEL_CARD.md has the measured figures).  In 3D, against the example's own
     # ground-truth mesh (a held-out procedural shape), as a user checks it: F-score at 5 % of
-    # the cube.  Model 0.3.0 scores 0.70 (chair) / 0.42 (sofa) here, model 0.2.0 0.60 / 0.43,
-    # model 0.1.0 scored 0.22 / 0.17, so this fails on a regression to the first model.
+    # the cube.  Model 0.4.0 scores 0.77 (chair) / 0.48 (sofa) here, model 0.3.0 0.70 / 0.42,
+    # model 0.2.0 0.60 / 0.43, model 0.1.0 scored 0.22 / 0.17, so this fails on a regression to
+    # the first model.
     proc = subprocess.run([sys.executable, "-m", "disn_cli", "evaluate", str(out),
                            str(EXAMPLES / f"{Path(name).stem}_gt.ply")],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
@@ -51,9 +52,10 @@ def test_bundled_example_reconstructs(tmp_path, name):
     assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout
     # Seen from its estimated camera, the mesh covers most of the object's silhouette: a guard
     # against a mesh in the wrong place or frame, not a quality figure.  The better a model's
-    # 3D shape, the looser this got, since the camera estimate (17 px off) did not improve:
+    # 3D shape, the looser this got while the camera estimate (17 px off) did not improve:
     # 0.93 / 0.93 for model 0.1.0 (an extruded silhouette), 0.67 / 0.72 for 0.2.0, 0.59 / 0.70
-    # for 0.3.0 at this resolution (docs/MODEL_CARD.md, "The bundled examples").
+    # for 0.3.0, 0.61 / 0.73 for 0.4.0 (a better camera) at this resolution (docs/MODEL_CARD.md,
+    # "The bundled examples").
     K, RT = np.array(record["camera"]["K"]), np.array(record["camera"]["RT"])
     uv = camera.project(np.asarray(mesh.vertices), K, RT) - 0.5
     silhouette = np.zeros((137, 137), bool)

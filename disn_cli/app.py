@@ -265,7 +265,8 @@ def _process(job: Job, fmt: str, force: bool, save_input: Path | None, preview: 
         "seconds": round(time.perf_counter() - t0, 4),
         "stage_seconds": {k: round(v, 4) for k, v in result.seconds.items()},
         "evaluations": result.evaluations, "dense_evaluations": result.dense_evaluations,
-        "precision": model.precision, "vertices": result.mesh.n_vertices, "faces": result.mesh.n_faces, "bytes": written,
+        "precision": model.precision,
+        "vertices": result.mesh.n_vertices, "faces": result.mesh.n_faces, "bytes": written,
         "camera": result.camera_json(),
     }
 
@@ -628,7 +629,7 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
     import onnxruntime as ort
 
     from disn_cli import conventions as cv
-    from disn_cli.runtime import DEFAULT_MODEL_DIR, POINT_FILES, Model
+    from disn_cli.runtime import DEFAULT_MODEL_DIR, Model, available_precisions
 
     model = Model(model_dir)
     data = {
@@ -640,7 +641,7 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
         "training_steps": model.manifest.get("training_steps"),
         "pose_training_steps": model.manifest.get("pose_training_steps", model.manifest.get("training_steps")),
         "image_size_px": model.image_size_px, "conventions_version": cv.CONVENTIONS_VERSION,
-        "precisions": [k for k, f in POINT_FILES.items() if f in model.manifest["files"]],
+        "precisions": available_precisions(model.manifest),
         "files": {k: {"bytes": v["bytes"], "sha256": v["sha256"][:16]} for k, v in model.manifest["files"].items()},
     }
     print(json.dumps(data, indent=1))

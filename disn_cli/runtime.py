@@ -45,6 +45,11 @@ def manifest_entry(path: Path) -> dict:
     return {"sha256": sha256_file(path), "bytes": path.stat().st_size}
 
 
+def available_precisions(manifest: dict) -> list[str]:
+    """The keys of :data:`POINT_FILES` whose point part a (checked) manifest lists."""
+    return [precision for precision, file in POINT_FILES.items() if file in manifest["files"]]
+
+
 def read_manifest(directory: Path) -> dict:
     """The manifest of a model directory, with every listed file checked (size, sha256)."""
     path = directory / "manifest.json"
@@ -113,7 +118,10 @@ def available_providers() -> list[str]:
 
 @dataclass
 class ImageFeatures:
-    """The SDF image part's outputs for one image: global_term (1, 1, H), maps [(1, H, h, w)]."""
+    """The SDF image part's outputs for one image: global_term (1, 1, H) and five map slots,
+    each raw (1, C_k, h_k, w_k) or projected (1, H, h_k, w_k); an export with merged maps puts the
+    projected ones on their union grid (1, H, M, M) in one slot, with (1, 1, 1, 1) placeholders
+    in the others (see export.onnx_export.SDFImagePart)."""
 
     arrays: list[np.ndarray]
 
@@ -142,7 +150,7 @@ class Model:
         self.precision = precision
         #: role -> the file its session was created from
         self.files = {"pose": "pose.onnx", "sdf_image": "sdf_image.onnx", "sdf_points": POINT_FILES[precision]}
-        if self.files["sdf_points"] not in self.manifest["files"]:
+        if precision not in available_precisions(self.manifest):
             raise UsageError(f"--precision {precision}: {self.directory} has no {precision} point part "
                              f"({self.files['sdf_points']}); re-export the model with python -m export.onnx_export")
         name = PROVIDERS.get(provider.lower())

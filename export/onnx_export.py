@@ -298,7 +298,8 @@ def quantize_point_part(src: Path, dst: Path) -> None:
     SDF) stay fp32: they are < 1 % of the FLOPs, and quantised they cost the most accuracy
     (an 8-bit input quantises the coordinates to ~1/128 of their range, about one 256^3 cell;
     measured on model 0.3.0, keeping them fp32: mean |error| 2.3e-3 -> 1.4e-3, sign flips within
-    0.05 of the surface 1.4 % -> 0.7 %; mesh terms in docs/PERFORMANCE.md).  The metadata is ``src``'s with ``precision`` = int8.
+    0.05 of the surface 1.4 % -> 0.7 %; mesh terms in docs/PERFORMANCE.md).  The metadata is
+    ``src``'s with ``precision`` = int8.
     """
     from onnxruntime.quantization import QuantType, quantize_dynamic
 

@@ -13,12 +13,16 @@ octree counts and times are a worst case, not the shipped behaviour).
     python bench/bench_reconstruct.py --memory 256 512 --memory-model /tmp/sphere_model
     python bench/bench_reconstruct.py --compare-model /tmp/model_v010   # vs a previous model
     python bench/bench_reconstruct.py --compare-extra="--precision int8"   # same model, int8 run
+    python bench/bench_reconstruct.py --compare-command="NUMPY_MADVISE_HUGEPAGE=1 disn"
+    python bench/bench_reconstruct.py --compare-command="PYTHONPATH=/tmp/old python -m disn_cli" \
+        --compare-model /tmp/old/disn_cli/weights                     # against an older checkout
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import shutil
 import sys
@@ -44,9 +48,12 @@ from bench.timing import (  # noqa: E402
 STAGES = ("load", "preprocess", "pose", "encoder", "octree", "marching_cubes", "cleanup", "colors", "write")
 
 
-def reconstruct_once(image: Path, out: Path, model: Path, resolution: int, fmt: str, extra: list[str]):
+def reconstruct_once(image: Path, out: Path, model: Path, resolution: int, fmt: str, extra: list[str],
+                     command: list[str] | None = None, env: dict[str, str] | None = None):
+    """One ``reconstruct`` process: (JSON record or None, wall s, peak RSS KiB, error or None).
+    ``command``: the launcher (default :func:`disn_command`); ``env``: variables added to ours."""
     cmd = [
-        *disn_command(),
+        *(command or disn_command()),
         "reconstruct",
         str(image),
         "-o",
@@ -60,7 +67,7 @@ def reconstruct_once(image: Path, out: Path, model: Path, resolution: int, fmt: 
         str(model),
         *extra,
     ]
-    proc, wall, rss = run_measured(cmd)
+    proc, wall, rss = run_measured(cmd, env={**os.environ, **env} if env else None)
     if proc.returncode != 0:
         return (
             None,
@@ -114,6 +121,11 @@ def main(argv=None) -> int:
                         help="reconstruct flags of the interleaved comparison runs (one string, e.g. "
                              "--compare-extra='--precision int8'); without --compare-model they run "
                              "the same model")
+    parser.add_argument("--compare-command", default=None,
+                        help="launcher of the interleaved comparison runs (one string; leading NAME=VALUE "
+                             "words set environment variables), e.g. --compare-command='NUMPY_MADVISE_HUGEPAGE=1 "
+                             "disn' or 'PYTHONPATH=/tmp/old python -m disn_cli'; without --compare-model they "
+                             "run the same model")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
@@ -121,7 +133,14 @@ def main(argv=None) -> int:
         args.resolutions, args.runs, args.max_images, args.memory = [128], 1, 2, []
     model = args.model or default_model()
     compare_extra = shlex.split(args.compare_extra) if args.compare_extra is not None else args.extra
-    if args.compare_extra is not None and args.compare_model is None:
+    compare_env, compare_command = {}, None
+    if args.compare_command is not None:
+        words = shlex.split(args.compare_command)
+        while words and "=" in words[0] and not words[0].startswith("="):
+            name, value = words.pop(0).split("=", 1)
+            compare_env[name] = value
+        compare_command = words or None
+    if (args.compare_extra is not None or args.compare_command is not None) and args.compare_model is None:
         args.compare_model = model
     images = bench_images(limit=args.max_images or None)
     tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
@@ -142,7 +161,8 @@ def main(argv=None) -> int:
                 rss_all.append(rss)
                 if args.compare_model is not None:
                     other_rec, other_wall, _, _ = reconstruct_once(
-                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, compare_extra
+                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, compare_extra,
+                        compare_command, compare_env,
                     )
                     if other_rec is not None:
                         other_walls.append(other_wall)
@@ -222,6 +242,8 @@ def main(argv=None) -> int:
     print(table(["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"], rows))
     if compared:
         against = short(args.compare_model) + (f" {' '.join(compare_extra)}" if compare_extra != args.extra else "")
+        if args.compare_command is not None:
+            against += f" run as `{args.compare_command}`"
         print(f"\n### {short(model)} {' '.join(args.extra)} against {against} (interleaved runs, medians)\n")
         print(table(["cells", "input", "wall s", "compare-model wall s", "speed-up", "evaluations",
                      "compare-model evaluations"], compared))

@@ -2,20 +2,48 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the CLI and return its exit code (importable: tests and other tools call this)."""
     args = sys.argv[1:] if argv is None else argv
     if args in (["--version"], ["-V"]):
         from disn_cli import __version__
 
         print(f"disn {__version__}")
         return 0
+    # numpy asks the kernel for transparent huge pages on every array of 4 MB or more
+    # (madvise).  On machines whose huge pages are scarce that makes each first touch of fresh
+    # memory several times slower (here: 0.21 s instead of 0.05 s for one 257^3 float32 grid,
+    # 0.3-0.5 s of a 256^3 reconstruction; docs/PERFORMANCE.md).  numpy reads the variable at
+    # import, so it is set before any import of numpy; a value the user set wins.
+    os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
     from disn_cli.app import run
 
     return run(args)
 
 
+def console() -> None:
+    """The ``disn`` script: :func:`main`, then exit without the interpreter's teardown.
+
+    Every output file is complete (written, fsync'ed and renamed) and every worker pool shut
+    down before ``main`` returns; what the teardown would still do is free memory and unload
+    onnxruntime, which took 0.07 s of every run (docs/PERFORMANCE.md).  Only the standard
+    streams are left to flush.
+    """
+    code = main()
+    try:
+        sys.stdout.flush()
+    except (BrokenPipeError, OSError):  # a closed pipe: nothing more can be said there
+        code = code or 1
+    try:
+        sys.stderr.flush()
+    except (BrokenPipeError, OSError):
+        pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -74,10 +74,10 @@ def _error_line(message: str) -> None:
     sys.stderr.flush()
 
 
-def _load_model(model_dir: Path | None, threads: int, provider: str, precision: str = "fp32"):
+def _load_model(model_dir: Path | None, threads: int, provider: str, precision: str = "fp32", spin: bool = True):
     from disn_cli.runtime import Model
 
-    return Model(model_dir, threads=threads, provider=provider, precision=precision)
+    return Model(model_dir, threads=threads, provider=provider, precision=precision, spinning=spin)
 
 
 @dataclass
@@ -206,12 +206,12 @@ def _worker_sigterm(signum, frame):
     os._exit(EXIT_SIGTERM)  # idle: nothing to clean up
 
 
-def _worker_init(model_dir, threads, provider, precision, options_dict):
+def _worker_init(model_dir, threads, provider, precision, spin, options_dict):
     from disn_cli.pipeline import Options
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
     signal.signal(signal.SIGTERM, _worker_sigterm)  # how the parent stops a run
-    _WORKER["model"] = _load_model(model_dir, threads, provider, precision)
+    _WORKER["model"] = _load_model(model_dir, threads, provider, precision, spin)
     _WORKER["options"] = Options(**options_dict)
 
 
@@ -347,6 +347,9 @@ def reconstruct(
     provider: str = typer.Option("cpu", help="onnxruntime execution provider: cpu, cuda, coreml, dml."),
     precision: str = typer.Option("fp32", help="SDF network precision: fp32 (the reference) or int8 (faster "
                                   "octree, mesh within quantisation error; docs/PERFORMANCE.md)."),
+    spin: bool = typer.Option(True, "--spin/--no-spin",
+        help="Idle onnxruntime threads busy-wait for the next call (fastest alone); --no-spin "
+             "when other programs compete for the cores."),
     jobs: int = typer.Option(1, help="Folder runs: images processed in parallel (processes)."),
     model_dir: Path | None = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -374,7 +377,7 @@ def reconstruct(
     if folder_mode and (mask is not None or camera_file is not None) and len(jobs_list) > 1:
         raise UsageError("--mask and --camera apply to one image; run them per image")
     model = _load_model(model_dir, threads if jobs == 1 else max(1, (threads or os.cpu_count() or 1) // jobs), provider,
-                        precision)
+                        precision, spin)
     console = _stderr_console(quiet)
     show_progress = console.is_terminal and not quiet
     _install_signal_handlers()
@@ -431,7 +434,7 @@ def reconstruct(
 
             pool = ProcessPoolExecutor(jobs, initializer=_worker_init,
                                        initargs=(model_dir, model_threads(threads, jobs), provider, precision,
-                                                 options.__dict__))
+                                                 spin, options.__dict__))
             futures, consumed = [], 0
             try:
                 futures = [pool.submit(_process_in_worker, job, fmt, force,

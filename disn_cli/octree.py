@@ -354,13 +354,21 @@ def local_slope(grid: np.ndarray) -> np.ndarray:
     g = np.asarray(grid, dtype=np.float32)
     c = g.shape[0] - 1
     h = np.float32(2.0 * conventions.GRID_HALF_EXTENT / c)
-    sq = np.zeros((c, c, c), dtype=np.float32)
+    sq = None  # in place throughout: this runs on the whole grid at every level but the finest
     for ax in range(3):
-        d = np.diff(g, axis=ax)  # (c, c+1, c+1) up to the axis order
-        d = np.moveaxis(d, ax, 0)
-        mean = 0.25 * (d[:, :-1, :-1] + d[:, 1:, :-1] + d[:, :-1, 1:] + d[:, 1:, 1:])
-        sq += np.moveaxis(mean, 0, ax) ** 2
-    return (_max3(np.sqrt(sq)) / h).reshape(-1)
+        d = np.moveaxis(np.diff(g, axis=ax), ax, 0)  # (c, c+1, c+1), the axis moved first
+        mean = d[:, :-1, :-1] + d[:, 1:, :-1]
+        mean += d[:, :-1, 1:]
+        mean += d[:, 1:, 1:]
+        mean *= np.float32(0.25)
+        mean = np.moveaxis(mean, 0, ax)
+        mean *= mean
+        if sq is None:
+            sq = mean
+        else:
+            sq += mean
+    np.sqrt(sq, out=sq)
+    return (_max3(sq) / h).reshape(-1)
 
 
 def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
@@ -369,14 +377,14 @@ def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
     cells = nodes - 1
     i, rem = np.divmod(node_lin, nodes * nodes)
     j, k = np.divmod(rem, nodes)
-    out = []
+    hit = np.zeros(cells ** 3, dtype=bool)  # a mask, not np.unique: 2x faster at 256^3
     for a in (0, 1):
         for b in (0, 1):
             for c in (0, 1):
                 ci, cj, ck = i - a, j - b, k - c
                 ok = (ci >= 0) & (ci < cells) & (cj >= 0) & (cj < cells) & (ck >= 0) & (ck < cells)
-                out.append((ci[ok] * cells + cj[ok]) * cells + ck[ok])
-    return np.unique(np.concatenate(out))
+                hit[(ci[ok] * cells + cj[ok]) * cells + ck[ok]] = True
+    return np.flatnonzero(hit)
 
 
 def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int, level_index: int,
@@ -455,18 +463,23 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         child_low = base[:, None] + low[None, :]
         # certified children: no zero in the closed cell, so every node of it has the sign of
         # its exact corners; give that sign to interpolated values that lack it (values, not
-        # signs, are kept otherwise: they feed the interpolation of finer levels)
-        cert_low = child_low[certified]
+        # signs, are kept otherwise: they feed the interpolation of finer levels).  Only
+        # parents whose corners disagree in sign can hold such values: a child's interpolated
+        # nodes are trilinear in its parent's corners alone (convex weights, so they keep a
+        # sign all corners share), and a certified child has the sign of its parent corner.
+        mixed_parent = (g_corner.min(axis=1) <= 0) & (g_corner.max(axis=1) >= 0)
+        fix = certified & mixed_parent[:, None]
+        cert_low = child_low[fix]
         if cert_low.size:
-            sign = np.where(outside[certified], np.float32(1), np.float32(-1))
+            sign = np.where(outside[fix], np.float32(1), np.float32(-1))
             idx = (cert_low[:, None] + low[None, :]).reshape(-1)
             s8 = np.repeat(sign, 8)
-            m8 = np.repeat(np.broadcast_to(margin, certified.shape)[certified], 8)
+            m8 = np.repeat(np.broadcast_to(margin, fix.shape)[fix], 8)
             v = flat[idx] - level32
             wrong = v * s8 <= 0
             if wrong.any():
                 flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), m8[wrong])
-        n_certified += int(cert_low.size)
+        n_certified += int(np.count_nonzero(certified))
         unc = ~certified
         need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
         if want_candidates:

@@ -88,7 +88,7 @@ def read_manifest(directory: Path) -> dict:
     return manifest
 
 
-def session_options(threads: int = 0, spinning: bool = False, optimization: str = "all"):
+def session_options(threads: int = 0, spinning: bool = True, optimization: str = "all"):
     """The onnxruntime SessionOptions every disn session uses (the benchmarks vary them):
     ``threads`` intra-op threads (0: onnxruntime's default, the physical cores), one inter-op
     thread, quiet logging, intra-op spinning on or off, graph optimisation level
@@ -120,8 +120,9 @@ def available_providers() -> list[str]:
 class ImageFeatures:
     """The SDF image part's outputs for one image: global_term (1, 1, H) and five map slots,
     each raw (1, C_k, h_k, w_k) or projected (1, H, h_k, w_k); an export with merged maps puts the
-    projected ones on their union grid (1, H, M, M) in one slot, with (1, 1, 1, 1) placeholders
-    in the others (see export.onnx_export.SDFImagePart)."""
+    merged ones, projected, on their union grid (1, H, M, M) in the first merged slot, with
+    (1, 1, 1, 1) placeholders in the others (the shipped model: map0 raw (1, 16, 137, 137),
+    map1 merged (1, 256, 129, 129); see export.onnx_export.SDFImagePart)."""
 
     arrays: list[np.ndarray]
 
@@ -134,11 +135,13 @@ class Model:
     """The three ONNX sessions of a model directory, created once and reused."""
 
     def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu",
-                 spinning: bool = False, precision: str = "fp32"):
+                 spinning: bool = True, precision: str = "fp32"):
         """``threads``: intra-op threads (0: onnxruntime's default, the physical cores).
         ``spinning``: let idle intra-op threads busy-wait for the next operator (onnxruntime's
-        default); off here, as the point part's operators are long and the numpy work between
-        calls (and any other process) then gets the cores (see docs/PERFORMANCE.md).
+        default): the octree at 256^3 ran 2-5 % faster end to end with it on a quiet machine;
+        off lets the numpy work between calls and any other process have the cores, which is
+        faster when something else competes for them (``disn reconstruct --no-spin``;
+        docs/PERFORMANCE.md).
         ``precision``: the point part to run, a key of :data:`POINT_FILES` (int8: faster, values
         within ~1e-2 of fp32's; docs/PERFORMANCE.md)."""
         import onnxruntime as ort

@@ -2,14 +2,17 @@
 onnxruntime's own MatMul reaches on the same cores and threads, measured in the same run.
 
 Forms compared (same network, same parameters; see bench/variants.py):
-    shipped   export/onnx_export.py's point part (split weights; small maps sampled raw, the
-              others projected; 2-D activations, feature terms fused into the Gemms)
-    merged    the shipped form with the projected maps merged into one map on their union grid
+    shipped   export/onnx_export.py's point part as exported (split weights; conv2-conv5
+              projected and merged into one map, conv1 sampled raw; 2-D activations, feature
+              terms fused into the Gemms)
+    separate  the form shipped up to model 0.4.0: small maps sampled raw, the others
+              projected, each map sampled apart
+    merged    the separate form with the projected maps merged into one map on their union grid
     merged3   conv1-2 raw, conv3-5 projected and merged
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
-    fast2d    the shipped form with every map projected (the form shipped before)
-    rawall    the shipped form with every map sampled raw (fewer channels, a larger Gemm)
-    transposed  the shipped split with (channels, points) activations (no transposes)
+    fast2d    the separate form with every map projected (the form shipped in the first session)
+    rawall    the separate form with every map sampled raw (fewer channels, a larger Gemm)
+    transposed  the separate split with (channels, points) activations (no transposes)
     *-fp16    the same graph converted to float16 (inputs/outputs kept float32)
     *-int8    dynamic int8 quantisation of the MatMul weights (onnxruntime.quantization)
 and session options (graph optimisation level, intra-op threads, spinning, IO binding) and
@@ -277,7 +280,7 @@ def main(argv=None) -> int:
 
     # --- profile: where the time goes --------------------------------------------------------------
     rows = []
-    for name in ("shipped", "merged", "merged3", "fast2d", "plain", "rawall", "transposed"):
+    for name in ("shipped", "separate", "merged", "merged3", "fast2d", "plain", "rawall", "transposed"):
         prof = op_profile(forms[name]["points"], feeds_all[name], th)
         total = sum(prof.values())
         top = [f"{op} {100 * ms / total:.0f}%" for op, ms in list(prof.items())[:6]]

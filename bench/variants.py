@@ -1,9 +1,12 @@
 """SDF point-part variants for the benchmarks: the shipped export plus alternative ONNX forms of
 the very same network and parameters, so that speed can be compared on equal terms.
 
-    shipped  export/onnx_export.py's SDFPointPart: 2-D fused Gemms, maps with fewer than H/2
-             channels sampled raw (one extra Gemm), the others projected to the decoder width
-    merged   the shipped split with the projected maps merged into one map on their union grid
+    shipped  export/onnx_export.py's SDFPointPart as exported (merge=SHIPPED_MERGE, "lattice"):
+             2-D fused Gemms, conv2-conv5 projected to the decoder width and merged into one
+             129^2 map on their union grid, conv1 sampled raw (one small extra Gemm)
+    separate the form shipped before model 0.4.1: maps with fewer than H/2 channels sampled
+             raw (one extra Gemm), the others projected and sampled one by one
+    merged   the separate split with the projected maps merged into one map on their union grid
              (merge=True: one GridSample of H channels instead of one per projected map)
     merged3  conv1-2 raw, conv3-5 projected and merged (a larger union map, 61^2 for the slim
              model, fewer raw channels)
@@ -12,7 +15,7 @@ the very same network and parameters, so that speed can be compared on equal ter
              form shipped in the first session, 5 x H channels per point
     rawall   the same 2-D form with every map sampled raw (raw = all five): fewer channels
              sampled (sum C_k instead of H per projected map), a larger per-point Gemm
-    transposed  the shipped split in a (channels, points) layout: every layer is W @ X (+ C),
+    transposed  the separate split in a (channels, points) layout: every layer is W @ X (+ C),
              GridSample's (C, N) output feeds the Gemms directly, no activation transposes
 
 Every variant reads the same inputs as the shipped one except ``plain``, which needs the raw
@@ -34,7 +37,14 @@ from torch import nn
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from disn_cli import conventions as cv  # noqa: E402
-from export.onnx_export import N_MAPS, SDFImagePart, SDFPointPart, merged_map_indices, raw_map_indices  # noqa: E402
+from export.onnx_export import (  # noqa: E402
+    N_MAPS,
+    SHIPPED_MERGE,
+    SDFImagePart,
+    SDFPointPart,
+    merged_map_indices,
+    raw_map_indices,
+)
 from models.networks import SDFNet  # noqa: E402
 from models.train import TrainConfig, load_checkpoint, network_configs  # noqa: E402
 
@@ -93,7 +103,7 @@ def RawAllPointPart(net: SDFNet) -> SDFPointPart:  # noqa: N802 - a form, named 
 
 
 class TransposedPointPart(nn.Module):
-    """The shipped split (raw maps as in export.onnx_export.raw_map_indices) with activations as
+    """The separate split (raw maps as in export.onnx_export.raw_map_indices) with activations as
     (channels, N): each Linear is addmm(bias column, W, X), the feature terms are Gemm C inputs
     of shape (H, N) or (H, 1).  two-stream only (the shipped variant)."""
 
@@ -101,10 +111,10 @@ class TransposedPointPart(nn.Module):
         super().__init__()
         assert net.config.variant == "two-stream"
         self.net = net
-        shipped = SDFPointPart(net)
-        self.raw = shipped.raw
-        # (H, raw channels + 1): the shipped form's raw weight blocks and bias row, transposed
-        self.register_buffer("raw_weight", shipped.raw_weight.t().contiguous(), persistent=False)
+        separate = SDFPointPart(net)
+        self.raw = separate.raw
+        # (H, raw channels + 1): the separate form's raw weight blocks and bias row, transposed
+        self.register_buffer("raw_weight", separate.raw_weight.t().contiguous(), persistent=False)
 
     @staticmethod
     def _mlp(seq, x):
@@ -157,7 +167,7 @@ def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
 
 
 def export_variants(net: SDFNet, out: Path,
-                    names=("shipped", "merged", "merged3", "plain", "fast2d", "rawall", "transposed"),
+                    names=("shipped", "separate", "merged", "merged3", "plain", "fast2d", "rawall", "transposed"),
                     ) -> dict[str, dict]:
     """Export the point part of ``net`` in each form to ``out``; returns
     {name: {"image": image-part path, "points": point-part path}}."""
@@ -182,6 +192,10 @@ def export_variants(net: SDFNet, out: Path,
         merged_image = out / "sdf_image_merged.onnx"
         _export(SDFImagePart(net, merge=True), (image,), merged_image, ["image"], ["global_term", *MAP_NAMES], None)
         merged = SDFImagePart(net, merge=True)(image)
+        shipped_image = out / "sdf_image_shipped.onnx"
+        _export(SDFImagePart(net, merge=SHIPPED_MERGE), (image,), shipped_image, ["image"],
+                ["global_term", *MAP_NAMES], None)
+        shipped = SDFImagePart(net, merge=SHIPPED_MERGE)(image)
         for name in names:
             p = out / f"sdf_points_{name}.onnx"
             if name == "plain":
@@ -198,8 +212,12 @@ def export_variants(net: SDFNet, out: Path,
                 )
                 paths[name] = {"image": plain_image, "points": p}
                 continue
-            if name in ("shipped", "transposed"):
-                part = SDFPointPart(net) if name == "shipped" else TransposedPointPart(net)
+            if name == "shipped":
+                _export(SDFPointPart(net, merge=SHIPPED_MERGE), (points, K, RT, *shipped), p,
+                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                paths[name] = {"image": shipped_image, "points": p}
+            elif name in ("separate", "transposed"):
+                part = SDFPointPart(net) if name == "separate" else TransposedPointPart(net)
                 _export(part, (points, K, RT, *feats), p,
                         ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
                 paths[name] = {"image": fast_image, "points": p}
@@ -259,9 +277,10 @@ def matmul_flops_per_point(onnx_path: Path) -> int:
 def sample_flops_per_point(net: SDFNet, form: str) -> int:
     """Bilinear-sampling multiply-adds per point (2 FLOPs x 4 corners x channels sampled):
     form "plain" and "rawall" sample every raw channel, "fast2d" every map projected to the
-    decoder width, "shipped" and "transposed" the raw maps of
+    decoder width, "separate" and "transposed" the raw maps of
     export.onnx_export.raw_map_indices and the others projected, "merged" (and "merged3")
-    the raw maps and one merged map of the decoder width."""
+    the raw maps and one merged map of the decoder width, "shipped" the maps left out of the
+    lattice merge raw and one merged map."""
     enc = net.config.encoder
     width = net.config.decoder_widths[0]
     if form in ("plain", "rawall"):
@@ -270,6 +289,9 @@ def sample_flops_per_point(net: SDFNet, form: str) -> int:
     if form == "merged3":
         raw = tuple(k for k in raw if k < 2)
     merged = merged_map_indices(net, raw) if form in ("merged", "merged3") else ()
+    if form == "shipped":
+        merged = merged_map_indices(net, raw, SHIPPED_MERGE)
+        raw = tuple(k for k in raw if k not in merged)
     channels = sum(c if k in raw else width for k, c in enumerate(enc.widths) if k not in merged[1:])
     return 2 * 4 * channels
 

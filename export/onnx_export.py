@@ -2,8 +2,10 @@
 
 Files written to OUT (the shipped default goes to disn_cli/weights/):
     pose.onnx        image (1, 3, S, S) -> RT (1, 3, 4)   [K is fixed: see metadata]
-    sdf_image.onnx   image (1, 3, S, S) -> global_term (1, 1, H), map0..map4 (1, H, h_k, w_k)
-                     (the fast form's per-image part: projected feature maps)
+    sdf_image.onnx   image (1, 3, S, S) -> global_term (1, 1, H), map0..map4: the fast form's
+                     per-image part, raw or projected feature maps; with the shipped
+                     merge="lattice", map0 raw (1, C0, 137, 137), map1 the merged map
+                     (1, H, 129, 129), map2-map4 (1, 1, 1, 1) placeholders
     sdf_points.onnx  points (N, 3), RT (1, 3, 4), global_term, map0..map4 -> sdf (N,)
                      metric SDF (object units, negative inside; binary: logit difference)
     sdf_points_int8.onnx  the same point part with int8 weights (``--precision int8``; see
@@ -11,7 +13,8 @@ Files written to OUT (the shipped default goes to disn_cli/weights/):
     manifest.json    model version, files with sha256 and size, conventions version
 
     python -m export.onnx_export --checkpoint runs/default/checkpoint.pt --out disn_cli/weights \
-        [--pose-checkpoint RUN/checkpoint.pt] [--weights-checkpoint models/checkpoints/default.pt]
+        [--pose-checkpoint RUN/checkpoint.pt] [--weights-checkpoint models/checkpoints/default.pt] \
+        [--merge lattice|projected|none]
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ from models.train import build_models, config_hash, load_checkpoint
 
 OPSET = 17
 N_MAPS = 5
+#: How the shipped export samples the local maps (``merge`` of SDFImagePart / SDFPointPart;
+#: see merged_map_indices): conv2-conv5 as one merged map, 1.05-1.14x end to end at 256^3
+#: (docs/PERFORMANCE.md).
+SHIPPED_MERGE = "lattice"
 
 
 class PosePart(nn.Module):
@@ -61,21 +68,35 @@ def raw_map_indices(net: SDFNet) -> tuple[int, ...]:
     return tuple(k for k, c in enumerate(net.config.encoder.widths) if 2 * c < width)
 
 
-def merged_map_indices(net: SDFNet, raw: tuple[int, ...]) -> tuple[int, ...]:
-    """The projected maps that the point part samples as ONE merged map (all of them, when there
-    are at least two; else none).
+def merged_map_indices(net: SDFNet, raw: tuple[int, ...], merge: bool | str = True) -> tuple[int, ...]:
+    """The local maps that the point part samples as ONE merged map (none when fewer than two
+    qualify).
 
-    A projected map's contribution is its bilinear sample, so the sum of the projected maps'
-    samples is the sum of their bilinear interpolants: a function that is bilinear on every
-    cell of the union of the maps' sample grids (no map has a grid line inside such a cell).
-    That sum is therefore exactly one bilinear interpolant on the union grid, sampled once per
-    point instead of once per map (:func:`union_positions`); for the slim model conv4 and conv5
-    (17^2 and 8^2 pixels, 256 channels each) become one 27^2 map.
+    ``merge=True`` ("projected"): the projected maps, i.e. those not in ``raw``.
+    ``merge="lattice"`` (the shipped form): every map from the coarsest on while the maps'
+    pixel centres stay on one lattice of at most twice the input size (:func:`lattice_cells`),
+    raw or not (a merged map is projected first, so it costs no more per point than any other
+    part of the merged map): for the slim model conv2-conv5 (68^2 ... 8^2; conv1 at 137^2
+    would need a lattice of 37264).
+
+    Why it is exact: every map's contribution to the local term is its bilinear sample, so the
+    sum of the merged maps' samples is the sum of their bilinear interpolants, a function that
+    is bilinear on every cell of the union of the maps' sample grids (no map has a grid line
+    inside such a cell).  That sum is therefore one bilinear interpolant on the union grid
+    (:func:`union_positions`), sampled once per point instead of once per map.
     """
     if not net.uses_local:
         return ()
-    projected = tuple(k for k in range(N_MAPS) if k not in raw)
-    return projected if len(projected) >= 2 else ()
+    if merge == "lattice":
+        sizes, merged = map_sizes(net), []
+        for k in reversed(range(N_MAPS)):
+            if lattice_cells([sizes[j] for j in [k, *merged]]) > 2 * net.config.encoder.input_size_px:
+                break
+            merged.insert(0, k)
+        merged = tuple(merged)
+    else:
+        merged = tuple(k for k in range(N_MAPS) if k not in raw)
+    return merged if len(merged) >= 2 else ()
 
 
 def map_sizes(net: SDFNet) -> list[int]:
@@ -87,6 +108,13 @@ def map_sizes(net: SDFNet) -> list[int]:
             size //= 2
         sizes.append(size)
     return sizes
+
+
+def lattice_cells(sizes) -> int:
+    """D, the fewest cells of a uniform lattice u = k / D (image units u in [0, 1]) whose nodes
+    hold the pixel centres of maps of these sizes: with align_corners=False, pixel i of a map of
+    S pixels sits at u = (2 i + 1) / (2 S), so D = lcm of the 2 S (68, 34, 17, 8 -> 272)."""
+    return int(np.lcm.reduce([2 * int(s) for s in sizes]))
 
 
 def union_positions(sizes) -> np.ndarray:
@@ -103,25 +131,50 @@ def union_positions(sizes) -> np.ndarray:
     return np.unique(np.round(merged, 12))
 
 
+def interpolation_matrix(size: int, positions: np.ndarray) -> np.ndarray:
+    """(M, S) float64: row m holds the weights with which GridSample (bilinear,
+    align_corners=False, zero padding) mixes a map's S pixels along one axis at the normalised
+    coordinate ``positions[m]``.
+
+    Bilinear sampling is separable, so a (C, S, S) map sampled at every node of an M x M grid is
+    ``A @ map @ A.T``: two matrix products instead of M^2 x C bilinear samples."""
+    pixel = (np.asarray(positions, dtype=np.float64) + 1.0) * size / 2.0 - 0.5
+    low = np.floor(pixel).astype(np.int64)
+    t = pixel - low
+    a = np.zeros((len(pixel), size))
+    for index, weight in ((low, 1.0 - t), (low + 1, t)):
+        ok = (index >= 0) & (index < size)  # outside: the zero padding
+        a[np.flatnonzero(ok), index[ok]] += weight[ok]
+    return a
+
+
 class SDFImagePart(nn.Module):
     """image -> global_term (1, 1, H) and the five local maps, each (1, C_k, h_k, w_k) raw or
     (1, H, h_k, w_k) projected by its block of the local decoder's first-layer weight
     (``raw``: the indices sampled raw; default :func:`raw_map_indices`).
 
-    ``merge`` (measured, not the default): the projected maps of :func:`merged_map_indices` are summed into one
-    (1, H, M, M) map at the nodes of their union grid (:func:`union_positions`), output in the
-    first merged slot; the other merged slots hold a (1, 1, 1, 1) zero placeholder."""
+    ``merge``: the maps of :func:`merged_map_indices` (True: the projected ones; "lattice": the
+    shipped form) are projected and summed into one (1, H, M, M) map at the nodes of their union
+    grid (:func:`union_positions`), output in the first merged slot; the other merged slots hold
+    a (1, 1, 1, 1) zero placeholder.  The merged map is built with matrix products (each map
+    along y, then all of them along x in one product with their interpolation matrices side by
+    side, which also sums them): 6 ms for the slim model's 129^2 map, against ~25 ms of
+    GridSample."""
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = False):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool | str = False):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw) if merge else ()
+        self.merged = merged_map_indices(net, self.raw, merge) if merge else ()
+        self.raw = tuple(k for k in self.raw if k not in self.merged)
         if self.merged:
-            pos = torch.tensor(union_positions([map_sizes(net)[k] for k in self.merged]), dtype=torch.float32)
-            y, x = torch.meshgrid(pos, pos, indexing="ij")
-            # (1, M, M, 2) sampling grid at the union grid's nodes, [..., 0] = x (width)
-            self.register_buffer("union_grid", torch.stack([x, y], -1)[None], persistent=False)
+            sizes = map_sizes(net)
+            pos = union_positions([sizes[k] for k in self.merged])
+            a = [interpolation_matrix(sizes[k], pos) for k in self.merged]
+            for k, ak in zip(self.merged, a):  # (M, S_k) each, and all of them side by side
+                self.register_buffer(f"interp{k}", torch.tensor(ak, dtype=torch.float32), persistent=False)
+            self.register_buffer("interp_all", torch.tensor(np.concatenate(a, 1), dtype=torch.float32),
+                                 persistent=False)
 
     def forward(self, image):
         net = self.net
@@ -143,10 +196,10 @@ class SDFImagePart(nn.Module):
                 out.append(torch.einsum("hc,bcxy->bhxy", w, m))
             offset += m.shape[1]
         if self.merged:
-            # the merged map, at the union grid's nodes, in the first merged slot; the other
-            # merged slots get placeholders (their point-part inputs are unused and pruned)
-            merged = sum(F.grid_sample(out[k], self.union_grid, mode="bilinear", align_corners=False)
-                         for k in self.merged)
+            # sum_k A_k P_k A_k^T: each projected map P_k along y (rows) first, then all of them
+            # along x in one product
+            rows = torch.cat([getattr(self, f"interp{k}") @ out[k] for k in self.merged], -1)
+            merged = rows @ self.interp_all.t()
             for k in self.merged:
                 out[k] = torch.zeros(1, 1, 1, 1)
             out[self.merged[0]] = merged
@@ -166,32 +219,42 @@ class SDFPointPart(nn.Module):
       is one row (bias + W_g g); for the local stream it is the sum of the projected maps'
       samples plus the raw maps' samples times their weight block (one more Gemm, whose
       constant-1 column carries the bias);
-    * optionally (``merge=True``; measured, not the default) the projected maps as one merged
-      map on their union grid (:func:`merged_map_indices`): one GridSample of H channels per
-      point instead of one per projected map, after a per-axis coordinate remap (a few
+    * with ``merge`` (:data:`SHIPPED_MERGE`: "lattice"), the maps of :func:`merged_map_indices`
+      as one merged map of H channels on their union grid, sampled once per point after a
+      per-axis coordinate remap: a table lookup over the lattice cells (:func:`lattice_cells`)
+      gives the union cell, then one multiply-add the fractional pixel (a handful of
       element-wise ops on (N, 2); onnxruntime's GridSample is ~5x slower with
       align_corners=True here, hence the remap to the align_corners=False pixel convention).
-      Exact, and 7 % more points/s in bench_decoder's run() table, but no faster through the
-      pipeline's IO-bound path on grid-ordered points (247k vs 246k points/s; 0.97-1.07x end
-      to end at 256), so the shipped export keeps the maps separate (docs/PERFORMANCE.md).
+      For the slim model conv2-conv5 become one 129^2 map: 272 channels sampled per point
+      instead of 624, a 17 x 256 raw Gemm instead of 113 x 256, no Add of projected samples;
+      the point part's session time on the table's octree at 256^3 fell from 2.47 s to 2.17 s.
+      (``merge=True``, the projected maps conv4-conv5 only on a 27^2 grid, was no faster end
+      to end: 0.97-1.07x; docs/PERFORMANCE.md.)
 
     Same parameters and outputs as SDFNet.decode_plain up to float rounding
     (tests/test_export.py checks against torch's plain form).
     """
 
-    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool = False):
+    def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool | str = False):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw) if merge else ()
+        self.merged = merged_map_indices(net, self.raw, merge) if merge else ()
+        self.raw = tuple(k for k in self.raw if k not in self.merged)
         if self.merged:
-            pos = union_positions([map_sizes(net)[k] for k in self.merged])
-            # union cell a = number of interior nodes <= x; its lower node and 1 / width
-            self.register_buffer("union_inner", torch.tensor(pos[1:-1], dtype=torch.float32), persistent=False)
+            sizes = [map_sizes(net)[k] for k in self.merged]
+            pos = union_positions(sizes)
+            cells = lattice_cells(sizes)
+            # the union cell of each lattice cell (the union positions are lattice nodes), its
+            # lower node and 1 / width: finding a point's union cell is one table lookup
+            lattice = np.arange(cells) * (2.0 / cells) - 1.0
+            table = np.searchsorted(np.round(pos, 9), np.round(lattice, 9), side="right") - 1
+            self.register_buffer("union_table", torch.tensor(table, dtype=torch.int64), persistent=False)
             self.register_buffer("union_low", torch.tensor(pos[:-1], dtype=torch.float32), persistent=False)
             self.register_buffer("union_inv_width", torch.tensor(1.0 / np.diff(pos), dtype=torch.float32),
                                  persistent=False)
             self.union_nodes = len(pos)
+            self.lattice_cells = cells
         if net.uses_local:
             stream = net.local_stream
             offset = net.config.encoder.global_dim if net.config.variant == "one-stream" else 0
@@ -208,7 +271,8 @@ class SDFPointPart(nn.Module):
         """(1, 1, N, 2) clamped image grid -> the same points' grid on the merged map: the
         piecewise-linear map from image coordinates to fractional union-grid pixels, per axis."""
         g = grid.reshape(-1, 2)
-        cell = (g.unsqueeze(-1) >= self.union_inner).sum(-1)  # (N, 2) union cell index
+        lattice = ((g + 1.0) * (self.lattice_cells / 2.0)).floor().clamp(0, self.lattice_cells - 1).long()
+        cell = self.union_table[lattice]  # (N, 2) union cell index
         pixel = cell.to(g.dtype) + (g - self.union_low[cell]) * self.union_inv_width[cell]
         return (pixel * (2.0 / self.union_nodes) + (1.0 / self.union_nodes - 1.0)).reshape(1, 1, -1, 2)
 
@@ -326,7 +390,8 @@ def quantize_point_part(src: Path, dst: Path) -> None:
 
 
 def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
-                      image_size_px: int = cv.IMAGE_SIZE_PX, pose_checkpoint: Path | None = None) -> dict:
+                      image_size_px: int = cv.IMAGE_SIZE_PX, pose_checkpoint: Path | None = None,
+                      merge: bool | str = SHIPPED_MERGE) -> dict:
     """Export a training checkpoint's networks to ``out``; returns the manifest.
 
     ``pose_checkpoint``: take the pose network from another run (the networks are trained
@@ -356,7 +421,7 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
                                           "parametrisation": pose_net.config.parametrisation,
                                           "config_hash": config_hash(state["pose_config"]),
                                           "config": json.dumps(state["pose_config"])})
-        image_part = SDFImagePart(sdf_net)
+        image_part = SDFImagePart(sdf_net, merge=merge)
         feats = image_part(image)
         map_names = [f"map{i}" for i in range(N_MAPS)]
         _export(image_part, (image,), out / "sdf_image.onnx", ["image"], ["global_term", *map_names], None)
@@ -368,7 +433,7 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
         points = torch.rand(1000, 3) * 2 - 1
         RT = pose_net(image)["RT"]
         K = torch.tensor(cv.intrinsics(image_size_px), dtype=torch.float32)[None]
-        _export(SDFPointPart(sdf_net), (points, K, RT, *feats), out / "sdf_points.onnx",
+        _export(SDFPointPart(sdf_net, merge=merge), (points, K, RT, *feats), out / "sdf_points.onnx",
                 ["points", "K", "RT", "global_term", *map_names], ["sdf"],
                 {"points": {0: "n"}, "sdf": {0: "n"}})
         _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points", "precision": "fp32"})
@@ -433,9 +498,13 @@ def main(argv=None) -> int:
     parser.add_argument("--weights-checkpoint", type=Path, default=None,
                         help="also write the exported networks' weights-only checkpoint here "
                              "(the shipped one: models/checkpoints/default.pt)")
+    parser.add_argument("--merge", choices=("lattice", "projected", "none"), default="lattice",
+                        help="local maps sampled as one merged map (see merged_map_indices): lattice "
+                             "(the default), projected (the projected maps only) or none (each apart)")
     args = parser.parse_args(argv)
+    merge = {"none": False, "projected": True, "lattice": "lattice"}[args.merge]
     manifest = export_checkpoint(args.checkpoint, args.out, args.model_version,
-                                 pose_checkpoint=args.pose_checkpoint)
+                                 pose_checkpoint=args.pose_checkpoint, merge=merge)
     if args.weights_checkpoint is not None:
         weights_only_checkpoint(args.checkpoint, args.weights_checkpoint, args.pose_checkpoint)
     print(json.dumps(manifest, indent=1))

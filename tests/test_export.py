@@ -127,15 +127,16 @@ def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F81
     assert "| mean |" in (tmp_path / "results.md").read_text()
 
 
-@pytest.mark.parametrize("merge", [True, False], ids=["merged", "separate"])
+@pytest.mark.parametrize("merge", ["lattice", True, False], ids=["lattice", "merged", "separate"])
 @pytest.mark.parametrize("raw", [None, (), (0, 1, 2, 3, 4)], ids=["default-raw", "all-projected", "all-raw"])
 @pytest.mark.parametrize("variant", ["two-stream", "one-stream", "global", "binary"])
 def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tmp_path):
     """Every split of the maps into sampled-raw and projected (the default: fewer channels than
     half the decoder width, here map0 only), with the projected maps merged into one map on
-    their union grid or sampled one by one, computes the plain form's function - also for
-    points that project outside the image (clamped to its border)."""
-    from export.onnx_export import SDFImagePart, SDFPointPart, _export, raw_map_indices
+    their union grid, conv2-conv5 merged on their lattice (the shipped form) or every map
+    sampled apart, computes the plain form's function - also for points that project outside
+    the image (clamped to its border)."""
+    from export.onnx_export import SDFImagePart, SDFPointPart, _export, merged_map_indices, raw_map_indices
     from models.networks import EncoderConfig, SDFConfig, SDFNet
 
     torch.manual_seed(3)
@@ -161,8 +162,33 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tm
     got = sess.run(None, {k: v for k, v in feeds.items() if k in used})[0]
     assert got.shape == (700,)
     assert np.abs(got - ref).max() <= 1e-4
-    if merge and raw != (0, 1, 2, 3, 4) and variant != "global":
+    if merge == "lattice" and variant != "global":
+        assert merged_map_indices(net, (), "lattice") == (1, 2, 3, 4)
+        assert used.isdisjoint({"map2", "map3", "map4"}) and feats[2].shape == (1, 32, 129, 129)
+    elif merge and raw != (0, 1, 2, 3, 4) and variant != "global":
         assert "map4" not in used and feats[5].shape == (1, 1, 1, 1)  # merged into the first slot
+
+
+def test_lattice_tables_and_interpolation_matrices():
+    """The lattice of the slim maps' pixel centres, the union cell found by table lookup, and
+    the separable interpolation matrices that build the merged map, against GridSample."""
+    import torch.nn.functional as F
+
+    from export.onnx_export import interpolation_matrix, lattice_cells, union_positions
+
+    sizes = [68, 34, 17, 8]
+    assert lattice_cells(sizes) == 272 and lattice_cells([137, 68]) == 18632
+    pos = union_positions(sizes)
+    assert len(pos) == 68 + 34 + 17 + 8 + 2  # no two maps share a pixel centre here
+    assert np.allclose(np.round((pos + 1) * 136), (pos + 1) * 136)  # every position a lattice node
+    rng = np.random.default_rng(0)
+    maps = [torch.from_numpy(rng.standard_normal((1, 5, s, s)).astype(np.float32)) for s in sizes]
+    y, x = np.meshgrid(pos, pos, indexing="ij")
+    grid = torch.from_numpy(np.stack([x, y], -1)[None].astype(np.float32))
+    for s, m in zip(sizes, maps):
+        a = torch.from_numpy(interpolation_matrix(s, pos).astype(np.float32))
+        want = F.grid_sample(m, grid, mode="bilinear", align_corners=False)
+        assert torch.allclose(a @ m @ a.t(), want, atol=1e-4)  # float32 grid coordinates: ~2e-5
 
 
 def test_pose_from_another_run_and_weights_only_checkpoint(tiny_checkpoint, tmp_path):  # noqa: F811

@@ -252,6 +252,20 @@ class _Evaluator:
         return out
 
 
+_ALL8 = np.uint64(0x0101010101010101)
+
+
+def _any8(flags: np.ndarray) -> np.ndarray:
+    """(n, 8) bool -> (n,): any per row, reading each row as one 8-byte word (numpy's any over
+    a short axis is several times slower)."""
+    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1) != 0
+
+
+def _all8(flags: np.ndarray) -> np.ndarray:
+    """(n, 8) bool -> (n,): all per row (see :func:`_any8`)."""
+    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1) == _ALL8
+
+
 def _check_args(resolution: int, batch_points: int) -> None:
     if int(resolution) < 1:
         raise ValueError(f"resolution must be >= 1 cell, got {resolution}")
@@ -405,11 +419,13 @@ def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int,
         cells_lin = _cells_around(seeds, nodes)
         corners = _corner_lin(cells_lin, nodes - 1, 1)[:, None] + corner_off[None, :]
         inside = flat[corners] < level32
-        mixed = inside.any(axis=1) & ~inside.all(axis=1) & ~exact[corners].all(axis=1)
+        mixed = _any8(inside) & ~_all8(inside) & ~_all8(exact[corners])
         if not mixed.any():
             break
         todo = corners[mixed].reshape(-1)
-        todo = np.unique(todo[~exact[todo]])
+        pending = np.zeros(flat.size, dtype=bool)  # a mask, not np.unique (sorted the same)
+        pending[todo[~exact[todo]]] = True
+        todo = np.flatnonzero(pending)
         completed.append(cells_lin[mixed])
         before = flat[todo] < level32
         flat[todo] = evaluator(todo, nodes, stride, level_index, offset=offset + n_evaluated)
@@ -467,7 +483,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         # parents whose corners disagree in sign can hold such values: a child's interpolated
         # nodes are trilinear in its parent's corners alone (convex weights, so they keep a
         # sign all corners share), and a certified child has the sign of its parent corner.
-        mixed_parent = (g_corner.min(axis=1) <= 0) & (g_corner.max(axis=1) >= 0)
+        mixed_parent = _any8(g_corner <= 0) & _any8(g_corner >= 0)
         fix = certified & mixed_parent[:, None]
         cert_low = child_low[fix]
         if cert_low.size:
@@ -623,10 +639,11 @@ def evaluate_grid(
             for start in range(0, candidates.size, _CELL_CHUNK):  # bounded temporaries
                 part = candidates[start:start + _CELL_CHUNK]
                 corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
-                lo = corners.min(axis=1) - level32
-                hi = corners.max(axis=1) - level32
                 m = margin if slope is None else margin * slope[part]
-                keep[start:start + part.size] = (lo <= m) & (hi >= -m)
+                m = np.reshape(m, (-1, 1))
+                g = corners - level32
+                # min |g| <= m or a sign change: lo <= m and hi >= -m, lo / hi the corners' min / max
+                keep[start:start + part.size] = _any8(g <= m) & _any8(g >= -m)
             refined = candidates[keep]
             refined_slope = 1.0 if slope is None else slope[refined]
 

@@ -3,7 +3,9 @@
 The model's dense 257^3 grid is computed once per input (~90 s each on 2 cores; cached under
 --cache, keyed by the model's manifest hash), then every octree configuration runs against a
 lookup of that grid: the counts are those of the real network, the runs cost only bookkeeping.
-Printed per input: evaluations and the factor fewer than dense, nodes whose sign differs from
+Printed per input: evaluations and the factor fewer than dense, the octree's own time (bookkeeping:
+everything but the lookups, in this process: the first configuration per input runs on fresh
+memory, the later ones on reused memory), nodes whose sign differs from
 dense, inside parts (dense / octree), and the floor (nodes of the finest cells that hold the
 dense surface: what any method reproducing the dense mesh must evaluate at the finest level).
 
@@ -108,6 +110,7 @@ def main(argv=None) -> int:
             got, stats = octree.evaluate_grid(fn, args.resolution, base, 8192, **kw)
             rows.append([short(path), label, stats.evaluated_points,
                          f"{stats.dense_points / stats.evaluated_points:.1f}x",
+                         f"{stats.bookkeeping_seconds:.3f}",
                          int(((got < 0) != inside).sum()),
                          f"{dense_parts} / {ndimage.label(got < 0)[1]}",
                          f"{floor} ({stats.dense_points / floor:.0f}x)"])
@@ -115,7 +118,7 @@ def main(argv=None) -> int:
     print(f"Machine: {machine()}; {load_note()}")
     print(f"Model {short(model_dir)}; {args.resolution} cells ({(args.resolution + 1) ** 3:,} dense "
           "evaluations); octree runs on a lookup of the model's dense grid\n")
-    print(table(["input", "octree", "evaluated", "fewer than dense", "nodes of other sign",
+    print(table(["input", "octree", "evaluated", "fewer than dense", "bookkeeping s", "nodes of other sign",
                  "inside parts (dense / octree)", "floor: nodes of sign-change cells"], rows))
     return 0
 

@@ -101,6 +101,22 @@ def test_console_script_answers_version():
     assert proc.stdout.decode().strip() == f"disn {__version__}"
 
 
+@pytest.mark.parametrize("preset", [None, "1"], ids=["default", "user-set"])
+def test_numpy_huge_page_advice_is_off_unless_the_user_sets_it(preset):
+    """The CLI turns numpy's transparent-huge-page advice off before numpy loads (fresh memory
+    was several times slower to touch with it here; docs/PERFORMANCE.md); a value the user set
+    is kept."""
+    env = disn_env()
+    env.pop("NUMPY_MADVISE_HUGEPAGE", None)
+    if preset is not None:
+        env["NUMPY_MADVISE_HUGEPAGE"] = preset
+    code = ("import sys; from disn_cli.__main__ import main; main(['--help']); "
+            "import numpy._core.multiarray as m; print('advice', m._get_madvise_hugepage(), flush=True)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.decode().strip().splitlines()[-1] == ("advice True" if preset == "1" else "advice False")
+
+
 def test_unknown_command_and_no_args(disn):
     assert_error(disn("frobnicate"), 2)
     proc = disn()  # no_args_is_help
@@ -370,14 +386,15 @@ def test_surface_through_grid_nodes(disn, models, images, tmp_path):
 
 
 def test_same_input_twice_same_bytes(disn, models, images, tmp_path):
+    """Deterministic output, with onnxruntime's idle threads spinning (the default) or asleep."""
     data = []
-    for i in range(2):
+    for i, extra in enumerate(([], [], ["--no-spin"])):
         out = tmp_path / f"run{i}.ply"
         proc = disn("reconstruct", images["triangle_png"], "-o", out, "--model", models["torus"],
-                    "--resolution", RES)
+                    "--resolution", RES, *extra)
         assert proc.returncode == 0, proc.stderr
         data.append(out.read_bytes())
-    assert data[0] == data[1]
+    assert data[0] == data[1] == data[2]
 
 
 # ----------------------------------------------------------------------------------- errors

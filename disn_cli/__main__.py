@@ -15,10 +15,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"disn {__version__}")
         return 0
     # numpy asks the kernel for transparent huge pages on every array of 4 MB or more
-    # (madvise).  On machines whose huge pages are scarce that makes each first touch of fresh
-    # memory several times slower (here: 0.21 s instead of 0.05 s for one 257^3 float32 grid,
-    # 0.3-0.5 s of a 256^3 reconstruction; docs/PERFORMANCE.md).  numpy reads the variable at
-    # import, so it is set before any import of numpy; a value the user set wins.
+    # (madvise).  While the kernel has to make them, each first touch of fresh memory is
+    # several times slower (here: up to 0.21 s instead of 0.04-0.05 s for one 257^3 float32
+    # grid, 0.3-0.5 s of a 256^3 reconstruction at worst; equal when huge pages are at hand;
+    # bench/bench_hugepages.py, docs/PERFORMANCE.md).  A reconstruction mostly touches fresh
+    # memory once, so the CLI takes the steady setting.  numpy reads the variable at import,
+    # so it is set before any import of numpy; a value the user set wins.
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
     from disn_cli.app import run
 
@@ -30,7 +32,7 @@ def console() -> None:
 
     Every output file is complete (written, fsync'ed and renamed) and every worker pool shut
     down before ``main`` returns; what the teardown would still do is free memory and unload
-    onnxruntime, which took 0.07 s of every run (docs/PERFORMANCE.md).  Only the standard
+    onnxruntime, which took about 0.07 s per run here (docs/PERFORMANCE.md).  Only the standard
     streams are left to flush.
     """
     code = main()

@@ -158,8 +158,10 @@ class SDFImagePart(nn.Module):
     grid (:func:`union_positions`), output in the first merged slot; the other merged slots hold
     a (1, 1, 1, 1) zero placeholder.  The merged map is built with matrix products (each map
     along y, then all of them along x in one product with their interpolation matrices side by
-    side, which also sums them): 6 ms for the slim model's 129^2 map, against ~25 ms of
-    GridSample."""
+    side, which also sums them).  For the slim model's 129^2 map that costs the image part
+    ~25 ms per image (onnxruntime's profiler: MatMuls 16 ms, the projections' Einsum 6 ms, the
+    Concat 4 ms; the whole part 0.02-0.04 s against 0.006-0.009 s unmerged), which the point
+    part earns back after 50-80k points (0.47 us a point on the table at 256^3)."""
 
     def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool | str = False):
         super().__init__()
@@ -498,11 +500,13 @@ def main(argv=None) -> int:
     parser.add_argument("--weights-checkpoint", type=Path, default=None,
                         help="also write the exported networks' weights-only checkpoint here "
                              "(the shipped one: models/checkpoints/default.pt)")
-    parser.add_argument("--merge", choices=("lattice", "projected", "none"), default="lattice",
+    merges = {"lattice": "lattice", "projected": True, "none": False}
+    parser.add_argument("--merge", choices=tuple(merges),
+                        default=next(k for k, v in merges.items() if v == SHIPPED_MERGE),
                         help="local maps sampled as one merged map (see merged_map_indices): lattice "
-                             "(the default), projected (the projected maps only) or none (each apart)")
+                             "(the shipped form), projected (the projected maps only) or none (each apart)")
     args = parser.parse_args(argv)
-    merge = {"none": False, "projected": True, "lattice": "lattice"}[args.merge]
+    merge = merges[args.merge]
     manifest = export_checkpoint(args.checkpoint, args.out, args.model_version,
                                  pose_checkpoint=args.pose_checkpoint, merge=merge)
     if args.weights_checkpoint is not None:

@@ -95,12 +95,20 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
         raise UsageError(f"--level must be a finite number, got {level}")
     n = grid.shape[0]
 
-    finite = np.isfinite(grid)
-    all_finite = bool(finite.all())
-    values = grid if all_finite else grid[finite]
-    inside = grid < level  # -inf counts as inside, NaN as neither
-    has_inside = bool(inside.any())
-    has_outside = bool((grid > level).any()) or (not all_finite and bool(np.isnan(grid).any()))
+    # two passes when every value is finite (min / max are then finite too: NaN and inf would
+    # carry into them), the full checks otherwise
+    low_value, high_value = float(grid.min()), float(grid.max())
+    all_finite = bool(np.isfinite(low_value) and np.isfinite(high_value))
+    if all_finite:
+        has_inside, has_outside = low_value < level, high_value > level
+        values = grid
+    else:
+        finite = np.isfinite(grid)
+        values = grid[finite]
+        has_inside = bool((grid < level).any())  # -inf counts as inside, NaN as neither
+        has_outside = bool((grid > level).any()) or bool(np.isnan(grid).any())
+        if values.size:
+            low_value, high_value = float(values.min()), float(values.max())
     if not has_inside or not has_outside:
         where = "outside" if not has_inside else "inside"
         raise MeshError(
@@ -112,11 +120,12 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     # padding node and an inside node) sits within ~1e-4 cell of the boundary node.
     spread = 1.0
     if values.size:
-        spread = max(abs(float(values.max()) - level), abs(float(values.min()) - level), 1.0)
+        spread = max(abs(high_value - level), abs(low_value - level), 1.0)
     far = min(1e4 * spread, 1e30)
     # Only the box around the inside nodes, one node wider, can hold triangles (every cell with
     # an inside corner lies in it; the nodes outside it are all outside): marching cubes runs on
     # that crop (same faces, vertices to float32 rounding; ~30 % less time at 256^3, a chair).
+    inside = grid < level  # -inf counts as inside, NaN as neither
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
     for axis in range(3):
@@ -165,8 +174,11 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
 def _signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     """Signed volume enclosed by a closed triangle mesh (positive when wound outward)."""
     v = np.asarray(vertices, dtype=np.float64)
-    a, b, c = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
-    return float(np.einsum("ij,ij->", a, np.cross(b, c)) / 6.0)
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    i, j, k = faces[:, 0], faces[:, 1], faces[:, 2]
+    bx, by, bz, cx, cy, cz = x[j], y[j], z[j], x[k], y[k], z[k]
+    # a . (b x c) per face, written out: 2.5x faster than np.cross on (F, 3) rows
+    return float((x[i] * (by * cz - bz * cy) + y[i] * (bz * cx - bx * cz) + z[i] * (bx * cy - by * cx)).sum() / 6.0)
 
 
 def signed_volume(mesh: Mesh) -> float:

@@ -4,8 +4,9 @@ numpy calls madvise(MADV_HUGEPAGE) on every array of 4 MB or more unless NUMPY_M
 (read at import).  The CLI sets it to 0 before importing numpy (disn_cli/__main__.py); this
 measures why: in fresh interpreters, alternating the two settings, the time to build N fresh
 257^3 float32 grids with the octree's own upsampling (octree._upsample: 68 MB written per
-grid, all kept alive, so that every grid is new memory), and the time of the same work
-repeated on memory already touched (a freed grid's pages reused).
+grid, all kept alive, so that every grid is new memory), and the time of the same work when
+each grid is freed before the next (the allocator returns a 68 MB block to the kernel, so these
+are new pages too, taken right after the process released as many).
 
     python bench/bench_hugepages.py [--rounds 5] [--grids 6]
 """
@@ -70,7 +71,7 @@ def main(argv=None) -> int:
     print(f"Machine: {machine()}; {load_note()}")
     print(f"Transparent huge pages: {policy}; {args.rounds} interpreters per setting, {args.grids} grids each\n")
     print(table(["setting", "fresh memory: s per 257^3 grid (median)", "range",
-                 "reused memory: s per grid (median)", "range"], rows))
+                 "right after freeing a grid: s per grid (median)", "range"], rows))
     return 0
 
 

@@ -201,7 +201,7 @@ def main(argv=None) -> int:
                 [
                     short(images[0]),
                     res,
-                    "on" if spinning else "off (default)",
+                    "on (default)" if spinning else "off",
                     "yes (default)" if bound else "no",
                     median(t),
                 ]

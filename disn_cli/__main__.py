@@ -17,8 +17,8 @@ def main(argv: list[str] | None = None) -> int:
     # numpy asks the kernel for transparent huge pages on every array of 4 MB or more
     # (madvise).  While the kernel has to make them, each first touch of fresh memory is
     # several times slower (here: up to 0.21 s instead of 0.04-0.05 s for one 257^3 float32
-    # grid, 0.3-0.5 s of a 256^3 reconstruction at worst; equal when huge pages are at hand;
-    # bench/bench_hugepages.py, docs/PERFORMANCE.md).  A reconstruction mostly touches fresh
+    # grid, 0.3-0.5 s of a 256^3 reconstruction at worst; about equal, 0.95-1.00x, when huge
+    # pages are at hand; bench/bench_hugepages.py, docs/PERFORMANCE.md).  A reconstruction mostly touches fresh
     # memory once, so the CLI takes the steady setting.  numpy reads the variable at import,
     # so it is set before any import of numpy; a value the user set wins.
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")

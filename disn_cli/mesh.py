@@ -96,11 +96,13 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     n = grid.shape[0]
 
     # two passes when every value is finite (min / max are then finite too: NaN and inf would
-    # carry into them), the full checks otherwise
-    low_value, high_value = float(grid.min()), float(grid.max())
+    # carry into them), the full checks otherwise; compared in the grid's own dtype, as the
+    # masks below are (a float32 grid against 0.7 compares with float32(0.7))
+    low, high = grid.min(), grid.max()
+    low_value, high_value = float(low), float(high)
     all_finite = bool(np.isfinite(low_value) and np.isfinite(high_value))
     if all_finite:
-        has_inside, has_outside = low_value < level, high_value > level
+        has_inside, has_outside = bool(low < level), bool(high > level)
         values = grid
     else:
         finite = np.isfinite(grid)
@@ -130,6 +132,9 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     hi = np.empty(3, dtype=np.int64)
     for axis in range(3):
         rows = np.flatnonzero(inside.any(axis=tuple(a for a in range(3) if a != axis)))
+        if rows.size == 0:  # nothing inside after all (can only be float rounding of the level)
+            raise MeshError(f"no surface at level {level:g}: the predicted field is all outside; "
+                            "try another --level")
         lo[axis], hi[axis] = max(int(rows[0]) - 1, 0), min(int(rows[-1]) + 2, n)
     del inside
     crop = grid[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]

@@ -255,15 +255,32 @@ class _Evaluator:
 _ALL8 = np.uint64(0x0101010101010101)
 
 
+def _words8(flags: np.ndarray) -> np.ndarray:
+    """(n, 8) bool -> (n,) uint64: each row read as one 8-byte word."""
+    if flags.dtype != np.bool_ or flags.ndim != 2 or flags.shape[1] != 8:
+        raise ValueError(f"expected (n, 8) bool, got {flags.shape} {flags.dtype}")
+    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1)
+
+
 def _any8(flags: np.ndarray) -> np.ndarray:
-    """(n, 8) bool -> (n,): any per row, reading each row as one 8-byte word (numpy's any over
-    a short axis is several times slower)."""
-    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1) != 0
+    """(n, 8) bool -> (n,): any per row (numpy's any over a short axis is several times slower)."""
+    return _words8(flags) != 0
 
 
 def _all8(flags: np.ndarray) -> np.ndarray:
-    """(n, 8) bool -> (n,): all per row (see :func:`_any8`)."""
-    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1) == _ALL8
+    """(n, 8) bool -> (n,): all per row."""
+    return _words8(flags) == _ALL8
+
+
+def _sorted_unique(index: np.ndarray, size: int) -> np.ndarray:
+    """Sorted distinct values of ``index`` (ints in [0, size)): np.unique, or a mask of ``size``
+    when the indices are many (a mask pass costs O(size): at 257^3 it wins from ~1/64 of the
+    nodes on, and loses 10x on a few thousand)."""
+    if index.size * 64 < size:
+        return np.unique(index)
+    hit = np.zeros(size, dtype=bool)
+    hit[index] = True
+    return np.flatnonzero(hit)
 
 
 def _check_args(resolution: int, batch_points: int) -> None:
@@ -391,14 +408,14 @@ def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
     cells = nodes - 1
     i, rem = np.divmod(node_lin, nodes * nodes)
     j, k = np.divmod(rem, nodes)
-    hit = np.zeros(cells ** 3, dtype=bool)  # a mask, not np.unique: 2x faster at 256^3
+    out = []
     for a in (0, 1):
         for b in (0, 1):
             for c in (0, 1):
                 ci, cj, ck = i - a, j - b, k - c
                 ok = (ci >= 0) & (ci < cells) & (cj >= 0) & (cj < cells) & (ck >= 0) & (ck < cells)
-                hit[(ci[ok] * cells + cj[ok]) * cells + ck[ok]] = True
-    return np.flatnonzero(hit)
+                out.append((ci[ok] * cells + cj[ok]) * cells + ck[ok])
+    return _sorted_unique(np.concatenate(out), cells ** 3)
 
 
 def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int, level_index: int,
@@ -423,9 +440,7 @@ def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int,
         if not mixed.any():
             break
         todo = corners[mixed].reshape(-1)
-        pending = np.zeros(flat.size, dtype=bool)  # a mask, not np.unique (sorted the same)
-        pending[todo[~exact[todo]]] = True
-        todo = np.flatnonzero(pending)
+        todo = _sorted_unique(todo[~exact[todo]], flat.size)
         completed.append(cells_lin[mixed])
         before = flat[todo] < level32
         flat[todo] = evaluator(todo, nodes, stride, level_index, offset=offset + n_evaluated)
@@ -643,6 +658,7 @@ def evaluate_grid(
                 m = np.reshape(m, (-1, 1))
                 g = corners - level32
                 # min |g| <= m or a sign change: lo <= m and hi >= -m, lo / hi the corners' min / max
+                # (a NaN corner is ignored here: its cell is refined when its other corners say so)
                 keep[start:start + part.size] = _any8(g <= m) & _any8(g >= -m)
             refined = candidates[keep]
             refined_slope = 1.0 if slope is None else slope[refined]

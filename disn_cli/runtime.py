@@ -138,7 +138,8 @@ class Model:
                  spinning: bool = True, precision: str = "fp32"):
         """``threads``: intra-op threads (0: onnxruntime's default, the physical cores).
         ``spinning``: let idle intra-op threads busy-wait for the next operator (onnxruntime's
-        default): the octree at 256^3 ran 2-5 % faster end to end with it on a quiet machine;
+        default): reconstructions at 256^3 ran 0.98-1.05x end to end with it on a quiet machine
+        (1.02-1.05x on four of five examples);
         off lets the numpy work between calls and any other process have the cores, which is
         faster when something else competes for them (``disn reconstruct --no-spin``;
         docs/PERFORMANCE.md).
@@ -163,6 +164,7 @@ class Model:
             raise UsageError(f"--provider {provider}: not available in this onnxruntime "
                              f"(available: {', '.join(ort.get_available_providers())})")
         providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
+        self.spinning = bool(spinning)
         options = session_options(threads, spinning)
         #: role ("pose", "sdf_image", "sdf_points") -> onnxruntime session
         self.sessions = {}

@@ -68,16 +68,27 @@ def raw_map_indices(net: SDFNet) -> tuple[int, ...]:
     return tuple(k for k, c in enumerate(net.config.encoder.widths) if 2 * c < width)
 
 
+#: ``merge`` values of SDFImagePart / SDFPointPart: False (every map apart), True (the
+#: projected maps merged) and "lattice" (see merged_map_indices).
+MERGE_FORMS = (False, True, "lattice")
+#: Largest lattice (cells per side) whose union cell the point part finds by table lookup;
+#: beyond it (odd map sizes make lcm(2 S) large) it counts the union nodes below the point.
+MAX_TABLE_CELLS = 4096
+
+
 def merged_map_indices(net: SDFNet, raw: tuple[int, ...], merge: bool | str = True) -> tuple[int, ...]:
     """The local maps that the point part samples as ONE merged map (none when fewer than two
     qualify).
 
     ``merge=True`` ("projected"): the projected maps, i.e. those not in ``raw``.
     ``merge="lattice"`` (the shipped form): every map from the coarsest on while the maps'
-    pixel centres stay on one lattice of at most twice the input size (:func:`lattice_cells`),
-    raw or not (a merged map is projected first, so it costs no more per point than any other
-    part of the merged map): for the slim model conv2-conv5 (68^2 ... 8^2; conv1 at 137^2
-    would need a lattice of 37264).
+    pixel centres stay on one lattice of at most twice the input size (:func:`lattice_cells`)
+    and their union grid has at most as many nodes per side as the input image (so that the
+    merged map, (1, H, M, M), stays within the input's size times H), raw or not (a merged map
+    is projected first, so it costs no more per point than any other part of the merged map):
+    for the slim model conv2-conv5 (68^2 ... 8^2: lattice 272, union grid 129; with conv1 at
+    137^2 the lattice would be 37264 and the grid 266), for the paper's 224-pixel encoder
+    conv2-conv5 too (lattice 224, grid 212).
 
     Why it is exact: every map's contribution to the local term is its bilinear sample, so the
     sum of the merged maps' samples is the sum of their bilinear interpolants, a function that
@@ -85,12 +96,15 @@ def merged_map_indices(net: SDFNet, raw: tuple[int, ...], merge: bool | str = Tr
     inside such a cell).  That sum is therefore one bilinear interpolant on the union grid
     (:func:`union_positions`), sampled once per point instead of once per map.
     """
-    if not net.uses_local:
+    if merge not in MERGE_FORMS:
+        raise ValueError(f"merge must be one of {MERGE_FORMS}, got {merge!r}")
+    if not net.uses_local or not merge:
         return ()
     if merge == "lattice":
-        sizes, merged = map_sizes(net), []
+        sizes, merged, input_px = map_sizes(net), [], net.config.encoder.input_size_px
         for k in reversed(range(N_MAPS)):
-            if lattice_cells([sizes[j] for j in [k, *merged]]) > 2 * net.config.encoder.input_size_px:
+            chosen = [sizes[j] for j in [k, *merged]]
+            if lattice_cells(chosen) > 2 * input_px or len(union_positions(chosen)) > input_px:
                 break
             merged.insert(0, k)
         merged = tuple(merged)
@@ -167,7 +181,7 @@ class SDFImagePart(nn.Module):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw, merge) if merge else ()
+        self.merged = merged_map_indices(net, self.raw, merge)
         self.raw = tuple(k for k in self.raw if k not in self.merged)
         if self.merged:
             sizes = map_sizes(net)
@@ -231,7 +245,8 @@ class SDFPointPart(nn.Module):
       instead of 624, a 17 x 256 raw Gemm instead of 113 x 256, no Add of projected samples;
       the point part's session time on the table's octree at 256^3 fell from 2.47 s to 2.17 s.
       (``merge=True``, the projected maps conv4-conv5 only on a 27^2 grid, was no faster end
-      to end: 0.97-1.07x; docs/PERFORMANCE.md.)
+      to end, 0.97-1.07x, measured with its earlier remap that counted the union nodes below
+      each point; docs/PERFORMANCE.md.)
 
     Same parameters and outputs as SDFNet.decode_plain up to float rounding
     (tests/test_export.py checks against torch's plain form).
@@ -241,22 +256,27 @@ class SDFPointPart(nn.Module):
         super().__init__()
         self.net = net
         self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw, merge) if merge else ()
+        self.merged = merged_map_indices(net, self.raw, merge)
         self.raw = tuple(k for k in self.raw if k not in self.merged)
         if self.merged:
             sizes = [map_sizes(net)[k] for k in self.merged]
             pos = union_positions(sizes)
             cells = lattice_cells(sizes)
-            # the union cell of each lattice cell (the union positions are lattice nodes), its
-            # lower node and 1 / width: finding a point's union cell is one table lookup
-            lattice = np.arange(cells) * (2.0 / cells) - 1.0
-            table = np.searchsorted(np.round(pos, 9), np.round(lattice, 9), side="right") - 1
-            self.register_buffer("union_table", torch.tensor(table, dtype=torch.int64), persistent=False)
+            self.lattice_cells = cells if cells <= MAX_TABLE_CELLS else 0
+            if self.lattice_cells:
+                # the union cell of each lattice cell (the union positions are lattice nodes):
+                # finding a point's union cell is one table lookup
+                lattice = np.arange(cells) * (2.0 / cells) - 1.0
+                table = np.searchsorted(np.round(pos, 9), np.round(lattice, 9), side="right") - 1
+                self.register_buffer("union_table", torch.tensor(table, dtype=torch.int64), persistent=False)
+            else:  # a point's union cell: the number of interior union nodes at or below it
+                self.register_buffer("union_inner", torch.tensor(pos[1:-1], dtype=torch.float32),
+                                     persistent=False)
+            # each union cell's lower node and 1 / width
             self.register_buffer("union_low", torch.tensor(pos[:-1], dtype=torch.float32), persistent=False)
             self.register_buffer("union_inv_width", torch.tensor(1.0 / np.diff(pos), dtype=torch.float32),
                                  persistent=False)
             self.union_nodes = len(pos)
-            self.lattice_cells = cells
         if net.uses_local:
             stream = net.local_stream
             offset = net.config.encoder.global_dim if net.config.variant == "one-stream" else 0
@@ -273,8 +293,11 @@ class SDFPointPart(nn.Module):
         """(1, 1, N, 2) clamped image grid -> the same points' grid on the merged map: the
         piecewise-linear map from image coordinates to fractional union-grid pixels, per axis."""
         g = grid.reshape(-1, 2)
-        lattice = ((g + 1.0) * (self.lattice_cells / 2.0)).floor().clamp(0, self.lattice_cells - 1).long()
-        cell = self.union_table[lattice]  # (N, 2) union cell index
+        if self.lattice_cells:
+            lattice = ((g + 1.0) * (self.lattice_cells / 2.0)).floor().clamp(0, self.lattice_cells - 1).long()
+            cell = self.union_table[lattice]  # (N, 2) union cell index
+        else:
+            cell = (g.unsqueeze(-1) >= self.union_inner).sum(-1)
         pixel = cell.to(g.dtype) + (g - self.union_low[cell]) * self.union_inv_width[cell]
         return (pixel * (2.0 / self.union_nodes) + (1.0 / self.union_nodes - 1.0)).reshape(1, 1, -1, 2)
 

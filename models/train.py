@@ -310,7 +310,7 @@ class Trainer:
             print(f"train items {len(self.train_set)}, val items {len(self.val_set)}, "
                   f"from step {self.step}", flush=True)
         try:
-            while self.step < cfg.steps and not self.stop_requested:
+            while self.step < cfg.steps:
                 losses = self.train_step(self.next_batch())
                 self.step += 1
                 self.seconds = start_seconds + time.perf_counter() - start
@@ -331,12 +331,22 @@ class Trainer:
                 if time.perf_counter() - last_ckpt > cfg.checkpoint_every_s:
                     self.checkpoint()
                     last_ckpt = time.perf_counter()
-                if cfg.max_minutes and self.seconds - start_seconds > cfg.max_minutes * 60:
+                stop = self.stop_requested or bool(cfg.max_minutes and self.seconds - start_seconds
+                                                   > cfg.max_minutes * 60)
+                if self.world > 1:  # all ranks stop after the same step (a lone one would hang a collective)
+                    flag = torch.tensor([float(stop)])
+                    torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+                    stop = bool(flag.item())
+                if stop:
                     break
         except KeyboardInterrupt:
             pass
         self.checkpoint()
         if self.world > 1:
+            # every rank done (rank 0 validates and writes alone) before the group goes: a rank
+            # that tore gloo down while the other still worked aborted once (SIGABRT, "terminate
+            # called without an active exception") under a loaded test run
+            torch.distributed.barrier()
             torch.distributed.destroy_process_group()
 
 

@@ -117,6 +117,20 @@ def test_numpy_huge_page_advice_is_off_unless_the_user_sets_it(preset):
     assert proc.stdout.decode().strip().splitlines()[-1] == ("advice True" if preset == "1" else "advice False")
 
 
+def test_spin_flag_reaches_the_sessions(models):
+    """--spin/--no-spin sets onnxruntime's intra-op spinning in the sessions it creates (the
+    numbers do not change: test_same_input_twice_same_bytes)."""
+    from disn_cli.app import _load_model
+    from disn_cli.runtime import session_options
+
+    assert session_options(spinning=False).get_session_config_entry("session.intra_op.allow_spinning") == "0"
+    with pytest.raises(RuntimeError):  # not set: onnxruntime's default, spinning on
+        session_options(spinning=True).get_session_config_entry("session.intra_op.allow_spinning")
+    for spin in (True, False):
+        model = _load_model(models["sphere"], 0, "cpu", "fp32", spin)
+        assert model.spinning is spin
+
+
 def test_unknown_command_and_no_args(disn):
     assert_error(disn("frobnicate"), 2)
     proc = disn()  # no_args_is_help

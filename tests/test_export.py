@@ -136,7 +136,7 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tm
     their union grid, conv2-conv5 merged on their lattice (the shipped form) or every map
     sampled apart, computes the plain form's function - also for points that project outside
     the image (clamped to its border)."""
-    from export.onnx_export import SDFImagePart, SDFPointPart, _export, merged_map_indices, raw_map_indices
+    from export.onnx_export import SDFImagePart, SDFPointPart, _export, raw_map_indices
     from models.networks import EncoderConfig, SDFConfig, SDFNet
 
     torch.manual_seed(3)
@@ -161,17 +161,21 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tm
     used = {i.name for i in sess.get_inputs()}  # unused inputs (the global variant's maps) are pruned
     got = sess.run(None, {k: v for k, v in feeds.items() if k in used})[0]
     assert got.shape == (700,)
-    assert np.abs(got - ref).max() <= 1e-4
+    # relative to the field's own range (this small random network's SDF spans ~0.01): a
+    # shifted union table or a transposed merged map is off by 1e-5 - 1e-4 here
+    assert np.abs(got - ref).max() <= 1e-6 + 1e-4 * np.abs(ref).max(), np.abs(got - ref).max()
     if merge == "lattice" and variant != "global":
-        assert merged_map_indices(net, (), "lattice") == (1, 2, 3, 4)
+        part = SDFPointPart(net, raw, merge)
+        assert part.merged == (1, 2, 3, 4) and part.raw == ((0,) if raw is None or raw else ())
         assert used.isdisjoint({"map2", "map3", "map4"}) and feats[2].shape == (1, 32, 129, 129)
     elif merge and raw != (0, 1, 2, 3, 4) and variant != "global":
         assert "map4" not in used and feats[5].shape == (1, 1, 1, 1)  # merged into the first slot
 
 
 def test_lattice_tables_and_interpolation_matrices():
-    """The lattice of the slim maps' pixel centres, the union cell found by table lookup, and
-    the separable interpolation matrices that build the merged map, against GridSample."""
+    """The lattice of the slim maps' pixel centres, the point part's remap onto the union grid
+    (table lookup) against interpolation over the union positions, and the separable
+    interpolation matrices that build the merged map, against GridSample."""
     import torch.nn.functional as F
 
     from export.onnx_export import interpolation_matrix, lattice_cells, union_positions
@@ -181,7 +185,24 @@ def test_lattice_tables_and_interpolation_matrices():
     pos = union_positions(sizes)
     assert len(pos) == 68 + 34 + 17 + 8 + 2  # no two maps share a pixel centre here
     assert np.allclose(np.round((pos + 1) * 136), (pos + 1) * 136)  # every position a lattice node
+    # the point part's remap: union-grid pixel of a normalised coordinate, by table lookup,
+    # against linear interpolation of the pixel index over the union positions
+    from export.onnx_export import SDFPointPart
+    from models.networks import EncoderConfig, SDFConfig, SDFNet
+
+    enc = EncoderConfig(width=0.125, input_size_px=137, global_dim=32, global_pool_px=2)
+    part = SDFPointPart(SDFNet(SDFConfig(encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))),
+                        merge="lattice")
+    assert part.merged == (1, 2, 3, 4) and part.lattice_cells == 272
     rng = np.random.default_rng(0)
+    g = np.concatenate([rng.uniform(-1, 1, 2000), pos, np.nextafter(pos, -2), np.nextafter(pos, 2)])
+    g = np.clip(g, -1, 1).astype(np.float32)
+    grid = torch.from_numpy(np.stack([g, g[::-1]], -1)[None, None])
+    got = part._union_grid(grid).reshape(-1, 2).numpy()
+    m = len(pos)
+    for axis, coords in enumerate((g, g[::-1])):
+        pixel = np.interp(coords.astype(np.float64), pos, np.arange(m))
+        assert np.abs(got[:, axis] - ((2 * pixel + 1) / m - 1)).max() < 1e-5
     maps = [torch.from_numpy(rng.standard_normal((1, 5, s, s)).astype(np.float32)) for s in sizes]
     y, x = np.meshgrid(pos, pos, indexing="ij")
     grid = torch.from_numpy(np.stack([x, y], -1)[None].astype(np.float32))

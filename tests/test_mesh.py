@@ -186,6 +186,12 @@ def test_no_surface_is_a_mesh_error():
         M.extract_surface(sdf, level=-2.0)
     with pytest.raises(MeshError, match="all outside"):
         M.extract_surface(np.full((8, 8, 8), np.nan, dtype=np.float32))
+    # a level that float32 rounds onto the grid's minimum: nothing is below it in float32
+    level_grid = np.full((4, 4, 4), 1.0, dtype=np.float32)
+    level_grid[1:3, 1:3, 1:3] = np.float32(0.7)
+    for grid in (level_grid, np.where(np.arange(64).reshape(4, 4, 4) == 0, np.nan, level_grid)):
+        with pytest.raises(MeshError, match="all outside"):
+            M.extract_surface(grid.astype(np.float32), level=0.7)
     with pytest.raises(ValueError):
         M.extract_surface(np.zeros((8, 8, 9), dtype=np.float32))
 

@@ -42,6 +42,7 @@ from export.onnx_export import (  # noqa: E402
     SHIPPED_MERGE,
     SDFImagePart,
     SDFPointPart,
+    map_split,
     merged_map_indices,
     raw_map_indices,
 )
@@ -290,8 +291,7 @@ def sample_flops_per_point(net: SDFNet, form: str) -> int:
         raw = tuple(k for k in raw if k < 2)
     merged = merged_map_indices(net, raw) if form in ("merged", "merged3") else ()
     if form == "shipped":
-        merged = merged_map_indices(net, raw, SHIPPED_MERGE)
-        raw = tuple(k for k in raw if k not in merged)
+        raw, merged = map_split(net, raw, SHIPPED_MERGE)
     channels = sum(c if k in raw else width for k, c in enumerate(enc.widths) if k not in merged[1:])
     return 2 * 4 * channels
 

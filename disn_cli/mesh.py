@@ -100,6 +100,7 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     # masks below are (a float32 grid against 0.7 compares with float32(0.7))
     low, high = grid.min(), grid.max()
     low_value, high_value = float(low), float(high)
+    inside = grid < level  # -inf counts as inside, NaN as neither
     all_finite = bool(np.isfinite(low_value) and np.isfinite(high_value))
     if all_finite:
         has_inside, has_outside = bool(low < level), bool(high > level)
@@ -107,7 +108,7 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     else:
         finite = np.isfinite(grid)
         values = grid[finite]
-        has_inside = bool((grid < level).any())  # -inf counts as inside, NaN as neither
+        has_inside = bool(inside.any())
         has_outside = bool((grid > level).any()) or bool(np.isnan(grid).any())
         if values.size:
             low_value, high_value = float(values.min()), float(values.max())
@@ -127,7 +128,6 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     # Only the box around the inside nodes, one node wider, can hold triangles (every cell with
     # an inside corner lies in it; the nodes outside it are all outside): marching cubes runs on
     # that crop (same faces, vertices to float32 rounding; ~30 % less time at 256^3, a chair).
-    inside = grid < level  # -inf counts as inside, NaN as neither
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
     for axis in range(3):

@@ -113,6 +113,14 @@ def merged_map_indices(net: SDFNet, raw: tuple[int, ...], merge: bool | str = Tr
     return merged if len(merged) >= 2 else ()
 
 
+def map_split(net: SDFNet, raw: tuple[int, ...] | None, merge: bool | str) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(maps sampled raw, maps merged) for ``raw`` (None: :func:`raw_map_indices`) and ``merge``:
+    the one split SDFImagePart and SDFPointPart share (a merged map is never also raw)."""
+    raw = raw_map_indices(net) if raw is None else tuple(raw)
+    merged = merged_map_indices(net, raw, merge)
+    return tuple(k for k in raw if k not in merged), merged
+
+
 def map_sizes(net: SDFNet) -> list[int]:
     """Pixels per side of the five local maps (the encoder halves its square input, floor,
     before each block after the first)."""
@@ -180,9 +188,7 @@ class SDFImagePart(nn.Module):
     def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool | str = False):
         super().__init__()
         self.net = net
-        self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw, merge)
-        self.raw = tuple(k for k in self.raw if k not in self.merged)
+        self.raw, self.merged = map_split(net, raw, merge)
         if self.merged:
             sizes = map_sizes(net)
             pos = union_positions([sizes[k] for k in self.merged])
@@ -255,9 +261,7 @@ class SDFPointPart(nn.Module):
     def __init__(self, net: SDFNet, raw: tuple[int, ...] | None = None, merge: bool | str = False):
         super().__init__()
         self.net = net
-        self.raw = raw_map_indices(net) if raw is None else tuple(raw)
-        self.merged = merged_map_indices(net, self.raw, merge)
-        self.raw = tuple(k for k in self.raw if k not in self.merged)
+        self.raw, self.merged = map_split(net, raw, merge)
         if self.merged:
             sizes = [map_sizes(net)[k] for k in self.merged]
             pos = union_positions(sizes)

@@ -13,6 +13,7 @@ writer here (several times faster than trimesh's text exporters).
 from __future__ import annotations
 
 import errno
+import functools
 import os
 import secrets
 from collections.abc import Callable
@@ -345,40 +346,120 @@ def scaled(mesh: Mesh, scale: float) -> Mesh:
 
 
 # --------------------------------------------------------------------------------------------
-# Vectorised text formatting (OBJ, OFF): rows of ASCII assembled in a uint8 matrix, where 0
-# marks "no character", then flattened in one pass.
+# Vectorised text formatting (OBJ, OFF).  Each row is a sequence of 4-byte words (uint32 views
+# of ASCII; a zero byte means "no character").  A (rows, words) matrix is filled column by
+# column from small lookup tables of words, and its zero bytes are deleted in one pass at the
+# end (bytes.translate, ~4x faster than a boolean-mask compaction).  Numbers are written three
+# digits per word, and a separator rides in the spare byte of a number's last word: the table
+# mesh at 256^3 (145k vertices with colours, 290k faces) formats in 0.05 s instead of 0.14 s
+# with digit-by-digit arithmetic (bench/bench_write.py), byte for byte the same text.
 
 
-def _const(text: str, rows: int) -> np.ndarray:
-    return np.broadcast_to(np.frombuffer(text.encode("ascii"), dtype=np.uint8), (rows, len(text)))
+def _word_table(texts: list[str]) -> np.ndarray:
+    """(len(texts),) uint32: each text (at most 4 ASCII characters) zero-padded to one word."""
+    buf = np.zeros((len(texts), 4), dtype=np.uint8)
+    for i, text in enumerate(texts):
+        raw = text.encode("ascii")
+        buf[i, : len(raw)] = np.frombuffer(raw, dtype=np.uint8)
+    return buf.view(np.uint32).reshape(-1)
 
 
-def _int_columns(q: np.ndarray) -> np.ndarray:
-    """(N,) non-negative int64 -> (N, D) ASCII digits, leading zeros blanked (0)."""
+@functools.cache
+def _group_table(suffix: str = "") -> np.ndarray:
+    """(3000,) words of one base-1000 digit g, each followed by ``suffix`` (0 or 1 character):
+    [g] all three digits (a group after the number's first non-zero one); [1000 + g] leading
+    zeros dropped, 0 giving nothing (a leading group); [2000 + g] leading zeros dropped, 0
+    giving "0" (the last group of a number with nothing before it)."""
+    return _word_table([f"{g:03d}" + suffix for g in range(1000)]
+                       + [(str(g) if g else "") for g in range(1000)]
+                       + [str(g) + suffix for g in range(1000)])
+
+
+@functools.cache
+def _tail_table(digits: int, suffix: str = "") -> np.ndarray:
+    """(1000,) words: the last ``digits`` (1 or 2) digits of g, zero-padded, then ``suffix``."""
+    return _word_table([f"{g:03d}"[3 - digits:] + suffix for g in range(1000)])
+
+
+#: "-99." .. "99.": the sign, the whole part and the point of a fixed-point number in one word
+#: ([w] for +w, [100 + w] for -w), for the usual coordinates of magnitude below 100.
+_HEAD_TABLE = _word_table([f"{w}." for w in range(100)] + [f"-{w}." for w in range(100)])
+
+
+@functools.cache
+def _color_table(suffix: str = "") -> np.ndarray:
+    """(256, 2) words: " 0.xxxx" (the channel value / 255, 4 decimals) then ``suffix``."""
+    texts = [f" {v / 255:.4f}{suffix}".ljust(8, "\0") for v in range(256)]
+    return _word_table([t[i: i + 4].rstrip("\0") for t in texts for i in (0, 4)]).reshape(256, 2)
+
+
+def _digit_groups(q: np.ndarray, groups: int) -> list[np.ndarray]:
+    """(N,) non-negative ints -> ``groups`` arrays of base-1000 digits, most significant first."""
+    if len(q) and int(q.max()) < 2**31:  # int32 division is ~3x faster than int64's
+        q = q.astype(np.int32)
+    out = []
+    for _ in range(groups - 1):
+        q, g = np.divmod(q, 1000)
+        out.append(g)
+    out.append(q)
+    return out[::-1]
+
+
+def _int_words(q: np.ndarray, suffix: str = "") -> list[np.ndarray]:
+    """(N,) non-negative ints -> word columns writing each in decimal (no leading zeros), then
+    ``suffix``."""
     top = int(q.max()) if len(q) else 0
-    ndig = len(str(top))
-    powers = 10 ** np.arange(ndig - 1, -1, -1, dtype=np.int64)
-    digits = ((q[:, None] // powers) % 10 + 48).astype(np.uint8)
-    lead = q[:, None] < powers
-    lead[:, -1] = False
-    digits[lead] = 0
-    return digits
+    groups = (len(str(top)) + 2) // 3
+    started = np.zeros(len(q), dtype=bool)
+    words = []
+    for k, g in enumerate(_digit_groups(q, groups)):
+        last = k == groups - 1
+        table = _group_table(suffix if last else "")
+        words.append(np.take(table, np.where(started, g, g + (2000 if last else 1000))))
+        if not last:
+            started |= g > 0
+    return words
 
 
-def _float_columns(x: np.ndarray, decimals: int) -> np.ndarray:
-    """(N,) float64 -> (N, W) ASCII fixed-point with ``decimals`` digits after the point."""
+def _fraction_words(q: np.ndarray, decimals: int, suffix: str = "") -> list[np.ndarray]:
+    """(N,) ints in [0, 10**decimals) -> word columns writing each with exactly ``decimals``
+    digits, then ``suffix``."""
+    groups = (decimals + 2) // 3
+    top_digits = decimals - 3 * (groups - 1)
+    words = []
+    for k, g in enumerate(_digit_groups(q, groups)):
+        end = suffix if k == groups - 1 else ""
+        table = _tail_table(top_digits, end) if k == 0 and top_digits < 3 else _group_table(end)
+        words.append(np.take(table, g))
+    return words
+
+
+_MINUS, _POINT = _word_table(["-", "."])
+
+
+def _float_words(x: np.ndarray, decimals: int, suffix: str = "") -> list[np.ndarray]:
+    """(N,) float64 -> word columns writing fixed point with ``decimals`` (>= 1) digits after
+    the point (a minus only when the rounded value is not zero), then ``suffix``."""
     q = np.rint(np.abs(x) * 10.0**decimals).astype(np.int64)
-    unit = np.int64(10**decimals)
-    sign = np.where((x < 0) & (q > 0), np.uint8(ord("-")), np.uint8(0))[:, None]
-    parts = [sign, _int_columns(q // unit)]
-    if decimals:
-        parts += [_const(".", len(x)), _int_columns(q % unit + unit)[:, 1:]]
-    return np.concatenate(parts, axis=1)
+    whole, frac = np.divmod(q, np.int64(10**decimals))
+    negative = (x < 0) & (q > 0)
+    if len(x) and int(whole.max()) < 100:
+        head = [np.take(_HEAD_TABLE, whole + 100 * negative)]
+    else:
+        head = [np.where(negative, _MINUS, np.uint32(0)), *_int_words(whole), _POINT]
+    return head + _fraction_words(frac, decimals, suffix)
 
 
-def _rows(fields: list[np.ndarray]) -> bytes:
-    mat = np.concatenate(fields, axis=1).ravel()
-    return mat[mat != 0].tobytes()
+def _rows(rows: int, columns: list) -> bytes:
+    """Word columns ((rows,) uint32 arrays, or one word for all rows) -> the rows' text."""
+    mat = np.empty((rows, len(columns)), dtype=np.uint32)
+    for j, col in enumerate(columns):
+        mat[:, j] = col
+    return mat.tobytes().translate(None, b"\0")
+
+
+def _text_words(text: str) -> list[np.uint32]:
+    return list(_word_table([text[i: i + 4] for i in range(0, len(text), 4)]))
 
 
 def _coordinate_decimals(vertices: np.ndarray) -> int:
@@ -390,35 +471,31 @@ def _coordinate_decimals(vertices: np.ndarray) -> int:
 
 
 def _vertex_rows(prefix: str, mesh: Mesh, with_colors: bool) -> bytes:
+    """Rows "<prefix>x y z[ r g b]\\n": coordinates fixed point, colours 0..1."""
     v = mesh.vertices.astype(np.float64)
     n = len(v)
     if n == 0:
         return b""
     dec = _coordinate_decimals(v)
-    fields = [_const(prefix, n)] if prefix else []
+    columns = _text_words(prefix)
     for axis in range(3):
-        if axis:
-            fields.append(_const(" ", n))
-        fields.append(_float_columns(v[:, axis], dec))
+        columns += _float_words(v[:, axis], dec, " " if axis < 2 else ("" if with_colors else "\n"))
     if with_colors:
-        lut = np.array([list(f"{i / 255:.4f}".encode()) for i in range(256)], dtype=np.uint8)
         for channel in range(3):
-            fields += [_const(" ", n), lut[mesh.vertex_colors[:, channel]]]
-    fields.append(_const("\n", n))
-    return _rows(fields)
+            pair = np.take(_color_table("\n" if channel == 2 else ""), mesh.vertex_colors[:, channel], axis=0)
+            columns += [pair[:, 0], pair[:, 1]]
+    return _rows(n, columns)
 
 
 def _face_rows(prefix: str, faces: np.ndarray) -> bytes:
+    """Rows "<prefix>a b c\\n" of the (F, 3) non-negative indices."""
     n = len(faces)
     if n == 0:
         return b""
-    fields = [_const(prefix, n)]
+    columns = _text_words(prefix)
     for k in range(3):
-        if k:
-            fields.append(_const(" ", n))
-        fields.append(_int_columns(faces[:, k]))
-    fields.append(_const("\n", n))
-    return _rows(fields)
+        columns += _int_words(faces[:, k], " " if k < 2 else "\n")
+    return _rows(n, columns)
 
 
 # --------------------------------------------------------------------------------------------

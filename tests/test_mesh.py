@@ -405,6 +405,27 @@ def test_obj_numbers_are_exact_enough(scale):
     assert "-0.0 " not in text and "--" not in text
 
 
+def _reference_fixed(x: float, decimals: int) -> str:
+    q = int(np.rint(abs(x) * 10.0**decimals))
+    return ("-" if x < 0 and q > 0 else "") + f"{q // 10**decimals}.{q % 10**decimals:0{decimals}d}"
+
+
+def test_text_numbers_match_python_formatting():
+    """The word-table formatter writes exactly what str() and fixed-point formatting write, for
+    integers of one to five base-1000 groups (the int32 and int64 paths) and every decimals
+    count the OBJ writer uses, whole parts below and above 100 included."""
+    rng = np.random.default_rng(7)
+    for top in [0, 9, 999, 1000, 10**6, 2**31 - 1, 2**31 + 5, 10**13]:
+        q = np.concatenate([rng.integers(0, top + 1, 3000), [0, top],
+                            [min(top, 10**k) for k in range(14)], [min(top, 10**k - 1) for k in range(1, 14)]])
+        assert M._rows(len(q), M._int_words(q, "\n")) == "".join(f"{v}\n" for v in q).encode()
+    for decimals in range(1, 16):
+        x = rng.normal(size=2000) * rng.choice([1e-6, 1e-2, 1.0, 50.0, 150.0, 1e4], 2000)
+        x = np.concatenate([x[np.abs(x) * 10.0**decimals < 2**62], [0.0, -0.0, -1e-30, 99.5, -99.99999]])
+        text = M._rows(len(x), M._float_words(x, decimals, " "))
+        assert text == "".join(_reference_fixed(v, decimals) + " " for v in x).encode(), decimals
+
+
 def test_format_from_path():
     assert M.format_from_path("out/chair.OBJ") == "obj"
     assert M.format_from_path(Path("a.b.glb")) == "glb"

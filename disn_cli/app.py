@@ -318,7 +318,8 @@ def reconstruct(
         help="In folder runs, skip inputs whose output exists."),
     resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
     base_resolution: int | None = typer.Option(
-        None, help="Cells per axis of the coarsest octree level (default: 16, at most --resolution)."),
+        None, help="Cells per axis of the coarsest octree level (default: 16; 8 to --resolution, 4 with "
+             "--octree-bound lipschitz)."),
     batch_points: int = typer.Option(8192, help="Points per SDF network call (8192: fastest measured, least memory)."),
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),

@@ -56,14 +56,22 @@ Refinement rule
 
 Child certification (``prune=True``, the default)
     A refined cell's centre is evaluated first.  Each of its 8 children then has two exact
-    corners at the ends of a diagonal: the centre and one coarse corner.  Every point of a cube
-    of edge h is within sqrt(5)/2 h of one of two opposite corners, so a child whose two exact
-    corners both have |g| > L * sqrt(5)/2 * h, with one sign, holds no zero: it is *certified*,
-    its other nodes are not evaluated (their interpolated values get that sign where they lack
-    it) and it is not refined further.  Only the nodes of the remaining (uncertain) children are
-    evaluated, and only those children are tested for the next level.  With the local bound the
-    finest level certifies with ``finest_safety_factor`` (default 0.5) instead: nothing is
-    refined after it, and tracing completes any surface that the tighter test cuts off.
+    corners at the ends of a diagonal: the centre and one coarse corner, a and b.  A field of
+    slope at most L has no zero within |g_a| / L of a, nor within |g_b| / L of b; a child whose
+    two exact corners share a sign and whose cube is covered by those two balls holds no zero
+    (:func:`_two_balls_cover`, an exact test: equal radii need |g| > L * sqrt(5)/2 * h, a far
+    corner lets the other be nearer; 6-9 % fewer evaluations on the shipped model's fields than
+    that equal-radii rule alone, the same meshes).  It is *certified*: its other nodes are not
+    evaluated (their interpolated values get that sign where they lack it) and it is not refined
+    further.  Only the nodes of the remaining (uncertain) children are evaluated, and only those
+    children are tested for the next level.  With the local bound the finest level also
+    certifies a child when both corners pass the equal-radii rule with ``finest_safety_factor``
+    (default 0.5) in place of L's factor: nothing is refined after it, and tracing completes any
+    surface that the tighter test cuts off.  (The two-ball test at that factor would save
+    another 8 % on the table's field, but lost a node of a part 1.1 fine cells thick in 2 of
+    5000 random unions of spheres and boxes where this rule lost none.)  A cell whose corners,
+    evaluated for its neighbours, turn out to disagree in sign although it was certified (the
+    field was steeper there than assumed) is tested for refinement like an uncertain one.
     ``prune=False`` evaluates every node of every child (lipschitz bound only, for comparison).
 
 Surface tracing (with ``prune``)
@@ -126,6 +134,10 @@ FINEST_SAFETY_FACTOR = 0.5
 #: already, and the shipped model's fields as with 32, for ~25k fewer evaluations (a third of
 #: the 128^3 octree's coarse work; bench/bench_octree.py).
 DEFAULT_BASE_RESOLUTION = 16
+#: bound="local": the smallest base.  The slope is measured on the coarsest grid first; from a
+#: base of 4 cells a whole sphere three fine cells across was lost (1 of 3000 random unions of
+#: spheres and boxes, at every resolution from 64 to 256), from 8 and 16 nothing.
+MIN_LOCAL_BASE_RESOLUTION = 8
 
 _HALF_DIAGONAL = math.sqrt(3.0) / 2.0
 _TWO_CORNER_RADIUS = math.sqrt(5.0) / 2.0
@@ -420,18 +432,20 @@ def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
 
 def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int, level_index: int,
                    evaluator: _Evaluator, level32: np.float32, seeds: np.ndarray,
-                   offset: int) -> tuple[int, np.ndarray]:
+                   offset: int) -> tuple[int, np.ndarray, np.ndarray]:
     """Follow the surface out of the evaluated region: every cell next to a seed node whose
     corners change sign while some corner is not exact gets its corners evaluated, and the
     corners that then flip sign seed the next round, until no such cell is left.
 
     flat / exact: the level's (nodes**3,) values and exact-mask, updated in place.  seeds:
     exact nodes whose sign differs from the coarser levels' prediction.  Returns (points
-    evaluated, the cells that were completed).  Progress continues from ``offset`` points.
+    evaluated, the cells that were completed, every node that flipped: the seeds and the
+    later rounds' seeds).  Progress continues from ``offset`` points.
     """
     corner_off = _offsets(nodes, (0, 1))
     n_evaluated = 0
     completed = []
+    flipped = [seeds]
     while seeds.size:
         cells_lin = _cells_around(seeds, nodes)
         corners = _corner_lin(cells_lin, nodes - 1, 1)[:, None] + corner_off[None, :]
@@ -447,13 +461,46 @@ def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int,
         exact[todo] = True
         n_evaluated += int(todo.size)
         seeds = todo[before != (flat[todo] < level32)]
+        flipped.append(seeds)
     done = np.concatenate(completed) if completed else np.empty(0, dtype=np.int64)
-    return n_evaluated, done
+    return n_evaluated, done, np.concatenate(flipped)
+
+
+
+
+def _two_balls_cover(g_a: np.ndarray, g_b: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
+    """Whether a cube of edge h is covered by two balls at opposite corners a and b, of radii
+    |g_a| / L and |g_b| / L (``slope_h`` = L h; arrays broadcast): then a field of slope <= L
+    with those corner values has no zero in the cube.
+
+    A point of the cube outside both balls can be moved, at its distance along the diagonal ab,
+    away from the diagonal until it meets a cube edge, getting farther from both corners; so
+    the cube is covered iff every edge is.  Along each edge one distance grows while the other
+    shrinks, so an edge is uncovered iff the parameter where it leaves ball a comes no later
+    than where it enters ball b.  In units of h, with r = |g| / (L h): the 3 edges from a
+    (uncovered iff r_a <= 1 - sqrt(r_b^2 - 2)+), the 3 from b (the same with a and b swapped)
+    and the 6 skew edges (uncovered iff sqrt(r_a^2 - 1)+ <= 1 - sqrt(r_b^2 - 1)+).  Equal radii
+    need r > sqrt(5)/2, the two-corner rule of the module docstring; unequal ones certify more.
+    """
+    inv = np.float32(1.0) / slope_h
+    ra = np.abs(g_a) * inv
+    rb = np.abs(g_b) * inv
+    ra2, rb2 = ra * ra, rb * rb
+    one = np.float32(1.0)
+
+    def root(x):
+        return np.sqrt(np.maximum(x, np.float32(0.0)))
+
+    skew = root(ra2 - one) <= one - root(rb2 - one)
+    from_a = ra <= one - root(rb2 - np.float32(2.0))
+    from_b = rb <= one - root(ra2 - np.float32(2.0))
+    return ~(skew | from_a | from_b)
 
 
 def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int, level_index: int,
                   evaluator: _Evaluator, level32: np.float32, margin: np.ndarray | float,
                   want_candidates: bool, exact: np.ndarray | None = None,
+                  corner_margin: np.ndarray | float | None = None,
                   ) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
     """One finer level with child certification.
 
@@ -461,7 +508,9 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     that grid's exact-value mask (None: no surface tracing).  Returns (the (cells + 1)^3 grid,
     points evaluated, the uncertain and traced children (this level's cells that the refinement
     test sees; None unless ``want_candidates``), number of certified children, this level's
-    (nodes**3,) exact-value mask or None).
+    (nodes**3,) exact-value mask or None).  margin: per refined cell (or one for all), the
+    two-ball test's L sqrt(5)/2 h; corner_margin (the finest level): a child is also certified
+    when both its exact corners are farther than this from the level, with one sign.
     """
     nodes = cells + 1
     coarse_cells = cells // 2
@@ -472,6 +521,8 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         fine_exact[::2, ::2, ::2] = exact
         exact = fine_exact.reshape(-1)
     margins = np.broadcast_to(np.asarray(margin, dtype=np.float32), refined.shape)
+    if corner_margin is not None:
+        corner_margins = np.broadcast_to(np.asarray(corner_margin, dtype=np.float32), refined.shape)
     # step 1: the centre of every refined cell (odd, odd, odd node)
     centre = _corner_lin(refined, coarse_cells, 2) + ((nodes + 1) * nodes + 1)
     before_centre = flat[centre] - level32
@@ -488,8 +539,14 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         margin = margins[start:start + _CELL_CHUNK, None]
         g_centre = flat[base + ((nodes + 1) * nodes + 1)] - level32
         g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
-        outside = (g_centre[:, None] > margin) & (g_corner > margin)
-        inside = (g_centre[:, None] < -margin) & (g_corner < -margin)
+        # both exact corners on one side, and the cube covered by the two balls the slope bound
+        # clears around them (margin = L sqrt(5)/2 h, so margin / (sqrt(5)/2) = L h)
+        covered = _two_balls_cover(g_centre[:, None], g_corner, margin * np.float32(1.0 / _TWO_CORNER_RADIUS))
+        if corner_margin is not None:
+            cm = corner_margins[start:start + _CELL_CHUNK, None]
+            covered |= (np.abs(g_centre[:, None]) > cm) & (np.abs(g_corner) > cm)
+        outside = covered & (g_centre[:, None] > 0) & (g_corner > 0)
+        inside = covered & (g_centre[:, None] < 0) & (g_corner < 0)
         certified = outside | inside
         child_low = base[:, None] + low[None, :]
         # certified children: no zero in the closed cell, so every node of it has the sign of
@@ -500,10 +557,10 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         # sign all corners share), and a certified child has the sign of its parent corner.
         mixed_parent = _any8(g_corner <= 0) & _any8(g_corner >= 0)
         fix = certified & mixed_parent[:, None]
-        cert_low = child_low[fix]
-        if cert_low.size:
+        fix_low = child_low[fix]
+        if fix_low.size:
             sign = np.where(outside[fix], np.float32(1), np.float32(-1))
-            idx = (cert_low[:, None] + low[None, :]).reshape(-1)
+            idx = (fix_low[:, None] + low[None, :]).reshape(-1)
             s8 = np.repeat(sign, 8)
             m8 = np.repeat(np.broadcast_to(margin, fix.shape)[fix], 8)
             v = flat[idx] - level32
@@ -535,13 +592,28 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         flipped = np.concatenate([centre[(before_centre < 0) != (flat[centre] < level32)],
                                   lin[(before < 0) != (flat[lin] < level32)]])
         del before, before_centre
-        n_closed, closed_cells = _close_surface(flat, exact, nodes, stride, level_index, evaluator,
-                                                level32, flipped, n_evaluated)
+        n_closed, closed_cells, flips = _close_surface(flat, exact, nodes, stride, level_index, evaluator,
+                                                       level32, flipped, n_evaluated)
         n_evaluated += n_closed
         if want_candidates and closed_cells.size:
             # disjoint from the uncertain children (whose corners were all exact already) and
             # from one another (a completed cell is never selected again)
             candidates = np.concatenate([candidates, closed_cells])
+        if want_candidates and flips.size:
+            # A cell whose corners all became exact for its neighbours and show a sign change,
+            # though it was certified (the field is steeper there than the bound) or lies in an
+            # unrefined parent: nothing in it would ever be refined.  Its sign change needs a
+            # node that flipped (certified and unrefined cells start with one sign at every
+            # corner), so the cells around the flips are all there is to check.
+            around = _cells_around(flips, nodes)
+            corners = _corner_lin(around, cells, 1)[:, None] + low[None, :]
+            inside_now = flat[corners] < level32
+            around = around[_any8(inside_now) & ~_all8(inside_now)]
+            listed = np.zeros(cells ** 3, dtype=bool)
+            listed[candidates] = True
+            missed = around[~listed[around]]
+            if missed.size:
+                candidates = np.concatenate([candidates, missed])
     return grid, n_evaluated, candidates, n_certified, exact
 
 
@@ -563,7 +635,8 @@ def evaluate_grid(
         the same point twice; returns (N,) (or (N, 1)) SDF values in object units, negative inside.
     resolution: CELLS per axis of the final grid; the result has ``resolution + 1`` nodes per axis
         at ``conventions.grid_axis(resolution + 1)``.
-    base_resolution: cells per axis of the dense coarsest grid (see :func:`level_resolutions`).
+    base_resolution: cells per axis of the dense coarsest grid (see :func:`level_resolutions`);
+        at least :data:`MIN_LOCAL_BASE_RESOLUTION` (or ``resolution``) with the local bound.
     level: iso level that marching cubes will extract; refinement is on |sdf - level|.
     bound: how steep the field is assumed to be between samples (see the module docstring):
         "local" (default): ``safety_factor`` x the slope measured around each cell
@@ -571,9 +644,10 @@ def evaluate_grid(
         bound, for which the result provably matches :func:`evaluate_dense` in sign everywhere.
     safety_factor: the margin multiplier; None: :data:`LOCAL_SAFETY_FACTOR` (local) or
         :data:`DEFAULT_SAFETY_FACTOR` (lipschitz).
-    finest_safety_factor: ("local" only) the multiplier of the finest level's child
-        certification; None: :data:`FINEST_SAFETY_FACTOR`.  The finest level refines nothing
-        further, and surface tracing completes whatever surface a tight certification cuts off.
+    finest_safety_factor: ("local" only) the finest level also certifies a child whose two
+        exact corners both pass the equal-radii test with this multiplier; None:
+        :data:`FINEST_SAFETY_FACTOR`.  The finest level refines nothing further, and surface
+        tracing completes whatever surface a tight certification cuts off.
     progress: optional ``progress(level_index, levels, done, total)`` after each batch (with
         ``prune``, from the second step of a level on; ``total`` is then the level's count).
     prune: certify children of refined cells from their centre and corner first and trace the
@@ -593,6 +667,9 @@ def evaluate_grid(
     if local and not prune:
         raise ValueError("prune=False (the plain octree) needs bound='lipschitz'")
     _check_args(resolution, batch_points)
+    if local and int(base_resolution) < min(MIN_LOCAL_BASE_RESOLUTION, int(resolution)):
+        raise ValueError(f"bound='local' needs base_resolution >= {MIN_LOCAL_BASE_RESOLUTION} "
+                         f"(or the resolution itself), got {base_resolution}")
     if not (safety_factor > 0 and finest_safety_factor > 0):
         raise ValueError(f"safety factors must be > 0, got {safety_factor}, {finest_safety_factor}")
     levels = level_resolutions(resolution, base_resolution)
@@ -617,11 +694,13 @@ def evaluate_grid(
             n_candidates = cells ** 3
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
         elif prune:
-            factor = safety_factor if li + 1 < len(levels) else finest_safety_factor
+            finest = li + 1 == len(levels)
+            margin = certification_margin(cells, safety_factor) * (1.0 + 1e-6) * refined_slope
             grid, evaluated, candidates, n_certified, exact = _refine_level(
-                grid, refined, cells, stride, li, evaluator, level32,
-                certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope,
-                want_candidates=li + 1 < len(levels), exact=exact)
+                grid, refined, cells, stride, li, evaluator, level32, margin,
+                want_candidates=not finest, exact=exact,
+                corner_margin=(certification_margin(cells, finest_safety_factor) * (1.0 + 1e-6)
+                               * refined_slope) if finest else None)
             exact = exact.reshape((nodes,) * 3)
             n_candidates = 8 * int(refined.size)
         else:
@@ -642,6 +721,7 @@ def evaluate_grid(
             candidates = _children(refined, cells // 2) if li + 1 < len(levels) else None
 
         refined = np.empty(0, dtype=np.int64)
+        refined_slope = 1.0  # (a level with no candidates refines nothing: no stale slopes)
         if candidates is not None and candidates.size:
             # (8, K) corner values of the candidate cells, all exact.  With lo/hi the min/max of
             # sdf - level over the corners, min |sdf - level| <= margin or a sign change is

@@ -49,16 +49,18 @@ class Options:
     def validate(self) -> None:
         if self.resolution < 8 or self.resolution > 1024:
             raise UsageError(f"--resolution {self.resolution}: must be between 8 and 1024")
-        if self.base_resolution < 4 or self.base_resolution > self.resolution:
-            raise UsageError(f"--base-resolution {self.base_resolution}: must be between 4 and --resolution")
+        if self.octree_bound not in ("local", "lipschitz"):
+            raise UsageError(f"--octree-bound {self.octree_bound!r}: choose 'local' or 'lipschitz'")
+        lowest = octree.MIN_LOCAL_BASE_RESOLUTION if self.octree_bound == "local" else 4
+        if self.base_resolution < lowest or self.base_resolution > self.resolution:
+            raise UsageError(f"--base-resolution {self.base_resolution}: must be between {lowest} and "
+                             f"--resolution with --octree-bound {self.octree_bound}")
         if self.batch_points < 256:
             raise UsageError(f"--batch-points {self.batch_points}: must be at least 256")
         if self.foreground_ratio is not None and not 0.1 <= self.foreground_ratio <= 1.0:
             raise UsageError(f"--foreground-ratio {self.foreground_ratio}: must be in [0.1, 1]")
         if not -0.5 < self.level < 0.5:
             raise UsageError(f"--level {self.level}: must be in (-0.5, 0.5) object units")
-        if self.octree_bound not in ("local", "lipschitz"):
-            raise UsageError(f"--octree-bound {self.octree_bound!r}: choose 'local' or 'lipschitz'")
         if self.faces is not None and self.faces < 4:
             raise UsageError(f"--faces {self.faces}: must be at least 4")
         if not self.scale > 0:

@@ -667,6 +667,16 @@ def test_unknown_octree_bound_is_a_usage_error(disn, models, images, tmp_path):
     assert not (tmp_path / "m.ply").exists()
 
 
+def test_base_resolution_floor_depends_on_the_bound(disn, models, images, tmp_path):
+    """The local bound needs a base of at least 8 cells (a base of 4 lost a whole small sphere);
+    the lipschitz bound, proved for any base, still takes 4."""
+    args = ("reconstruct", images["disc_png"], "-o", tmp_path / "m.ply", "--model", models["sphere"],
+            "--resolution", 32, "--base-resolution", 4)
+    assert "between 8 and --resolution" in assert_error(disn(*args), 2)
+    assert not (tmp_path / "m.ply").exists()
+    assert disn(*args, "--octree-bound", "lipschitz").returncode == 0
+
+
 # ----------------------------------------------------------------------------------- no torch
 
 def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path):

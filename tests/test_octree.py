@@ -15,7 +15,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from skimage.measure import marching_cubes
 
-from disn_cli import conventions
+from disn_cli import conventions, octree
 from disn_cli.octree import (
     DEFAULT_BASE_RESOLUTION,
     DEFAULT_SAFETY_FACTOR,
@@ -417,6 +417,9 @@ def test_wrong_output_size_and_bad_arguments():
         evaluate_grid(SHAPES["sphere"], 64, safety_factor=0.0)
     with pytest.raises(ValueError):
         evaluate_dense(SHAPES["sphere"], 0)
+    with pytest.raises(ValueError, match="base_resolution >= 8"):
+        evaluate_grid(SHAPES["sphere"], 64, base_resolution=4)  # the local bound's floor
+    evaluate_grid(SHAPES["sphere"], 64, base_resolution=4, bound="lipschitz")
     # (N, 1) outputs, as an ONNX model gives, are accepted.
     grid, _ = evaluate_grid(lambda p: SHAPES["sphere"](p)[:, None], 64)
     np.testing.assert_array_equal(grid > 0, evaluate_dense(SHAPES["sphere"], 64)[0] > 0)
@@ -502,3 +505,79 @@ def test_local_slope_of_a_linear_field_is_its_gradient_norm():
     np.testing.assert_allclose(slope, np.linalg.norm(g), rtol=1e-4)
     # a kink inside a cell (|x|) averages out there, but the neighbourhood maximum keeps 1
     np.testing.assert_allclose(local_slope(np.abs(x).astype(np.float32)), 1.0, rtol=1e-4)
+
+
+# ----------------------------------------------------------------------------- certification
+
+def _edge_samples(steps: int = 2001) -> np.ndarray:
+    """Points along the 12 edges of the unit cube, (12 * steps, 3)."""
+    t = np.linspace(0.0, 1.0, steps)
+    out = []
+    for axis in range(3):
+        for u in (0.0, 1.0):
+            for v in (0.0, 1.0):
+                p = np.empty((steps, 3))
+                p[:, axis] = t
+                p[:, (axis + 1) % 3] = u
+                p[:, (axis + 2) % 3] = v
+                out.append(p)
+    return np.concatenate(out)
+
+
+def test_two_balls_cover_is_exact():
+    """The closed-form test against brute force: balls of radii r_a, r_b (units of the edge) at
+    corners (0,0,0) and (1,1,1) of the unit cube.  'Covered' must leave no sampled point of the
+    cube outside both balls; 'not covered' must have an edge point outside both (the farthest
+    points lie on edges), up to the sampling step."""
+    rng = np.random.default_rng(5)
+    edges = _edge_samples()
+    inner = rng.uniform(0, 1, (20000, 3))
+    points = np.concatenate([edges, inner])
+    da = np.linalg.norm(points, axis=1)
+    db = np.linalg.norm(points - 1.0, axis=1)
+    ra = np.concatenate([rng.uniform(0, 2, 400), [np.sqrt(5) / 2 + 1e-4, np.sqrt(5) / 2 - 1e-4, 1.8, 0.3]])
+    rb = np.concatenate([rng.uniform(0, 2, 400), [np.sqrt(5) / 2 + 1e-4, np.sqrt(5) / 2 - 1e-4, 0.3, 1.8]])
+    covered = octree._two_balls_cover(ra.astype(np.float32), rb.astype(np.float32), np.float32(1.0))
+    assert covered[-4] and not covered[-3]  # equal radii: the sqrt(5)/2 rule
+    assert covered[-2] and covered[-1]  # one far corner (r > sqrt(3) - reach) lets the other be near
+    n_covered = 0
+    for a, b, c in zip(ra, rb, covered):
+        if c:
+            n_covered += 1
+            assert ((da < a * (1 + 1e-5)) | (db < b * (1 + 1e-5))).all(), (a, b)
+        else:
+            step = 1e-3  # edge sampling: a point outside both balls is within ~step of a sample
+            ea, eb = da[: len(edges)], db[: len(edges)]
+            assert ((ea >= a - 2 * step) & (eb >= b - 2 * step)).any(), (a, b)
+    assert 50 < n_covered < 390  # both outcomes well represented
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+@pytest.mark.parametrize("kw", [dict(bound="lipschitz", safety_factor=0.3), dict(safety_factor=0.3),
+                                dict(finest_safety_factor=0.2)], ids=["lipschitz-0.3", "local-0.3", "finest-0.2"])
+def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(name, kw, dense_grids):
+    """With a bound far below the field's slope parts can be lost, but every edge along which
+    the octree's grid changes sign must still have exact values at both ends (marching cubes
+    interpolates its vertex there): certified cells whose corners turn out mixed are completed
+    and traced.  (Before that re-check, the torus with the local bound at 0.3 had 8 such ends
+    interpolated.)"""
+    grid, _ = evaluate_grid(SHAPES[name], RES, DEFAULT_BASE_RESOLUTION, **kw)
+    dense = dense_grids[name]
+    inside = grid < 0
+    for axis in range(3):
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[axis], hi[axis] = slice(0, -1), slice(1, None)
+        change = inside[tuple(lo)] != inside[tuple(hi)]
+        for part in (tuple(lo), tuple(hi)):
+            np.testing.assert_array_equal(grid[part][change], dense[part][change])
+
+
+def test_a_level_with_no_candidates_refines_nothing_after_it():
+    """When every child of a level is certified, the next level has nothing to refine (a stale
+    slope array from the level before used to crash it)."""
+    grid, stats = evaluate_grid(SHAPES["thin_rod"], RES, DEFAULT_BASE_RESOLUTION, bound="lipschitz",
+                                safety_factor=0.3)
+    refined = [lv["refined_cells"] for lv in stats.per_level]
+    assert 0 in refined[:-1]
+    assert grid.shape == (RES + 1,) * 3

@@ -1158,7 +1158,7 @@ def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, leve
 
 @PROPERTY
 @given(parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
-       resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([4, 8, 16]),
+       resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([8, 16]),
        level=st.sampled_from([0.0, 0.0, 0.02, -0.01]))
 def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolution, base, level):
     """The default (local) bound is measured, not proved: on exact SDFs it may lose a part

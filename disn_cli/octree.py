@@ -23,7 +23,10 @@ Refinement rule
 
         min over its 8 corners |g|  <=  L * (sqrt(3) / 2) * h,
 
-    or when its corners disagree in sign.  L bounds how steep g can be inside the cell:
+    or when its corners disagree in sign; but not when its corners share a sign and the balls
+    of radii |g| / L around the two ends of one of its diagonals cover it (the test of "Child
+    certification" below; a far corner lets a near one pass).  L bounds how steep g can be
+    inside the cell:
 
     * ``bound="lipschitz"``: L = ``safety_factor`` (default 1.5), one global Lipschitz bound.
       Every point of a cell is within half the cell diagonal, sqrt(3)/2 h, of one of its
@@ -497,6 +500,16 @@ def _two_balls_cover(g_a: np.ndarray, g_b: np.ndarray, slope_h: np.ndarray) -> n
     return ~(skew | from_a | from_b)
 
 
+def _diagonals_cover(g: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
+    """(n, 8) corner values (``_offsets(nodes, (0, 1))`` order: corner 4a + 2b + c, so corner
+    7 - i is opposite corner i) and (n,) L h -> (n,): whether the two balls of one of the 4
+    diagonals cover the cell (:func:`_two_balls_cover`)."""
+    covered = np.zeros(len(g), dtype=bool)
+    for i in range(4):
+        covered |= _two_balls_cover(g[:, i], g[:, 7 - i], slope_h)
+    return covered
+
+
 def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int, level_index: int,
                   evaluator: _Evaluator, level32: np.float32, margin: np.ndarray | float,
                   want_candidates: bool, exact: np.ndarray | None = None,
@@ -739,7 +752,12 @@ def evaluate_grid(
                 g = corners - level32
                 # min |g| <= m or a sign change: lo <= m and hi >= -m, lo / hi the corners' min / max
                 # (a NaN corner is ignored here: its cell is refined when its other corners say so)
-                keep[start:start + part.size] = _any8(g <= m) & _any8(g >= -m)
+                refine = _any8(g <= m) & _any8(g >= -m)
+                # nor when one sign and the two balls of some diagonal cover the cell (m is
+                # L sqrt(3)/2 h here; unequal corners: 3 % fewer evaluations on the table)
+                one_sign = _all8(g > 0) | _all8(g < 0)
+                refine &= ~(one_sign & _diagonals_cover(g, m[:, 0] * np.float32(1.0 / _HALF_DIAGONAL)))
+                keep[start:start + part.size] = refine
             refined = candidates[keep]
             refined_slope = 1.0 if slope is None else slope[refined]
 

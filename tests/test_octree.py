@@ -581,3 +581,17 @@ def test_a_level_with_no_candidates_refines_nothing_after_it():
     refined = [lv["refined_cells"] for lv in stats.per_level]
     assert 0 in refined[:-1]
     assert grid.shape == (RES + 1,) * 3
+
+
+def test_diagonals_cover_pairs_opposite_corners():
+    """Corner 7 - i is the corner opposite corner i in the octree's corner order, and two
+    opposite corners beyond sqrt(5)/2 h cover the cell where two adjacent ones do not."""
+    nodes = 5
+    off = octree._offsets(nodes, (0, 1))
+    diagonal = (nodes + 1) * nodes + 1  # offset of corner (1, 1, 1)
+    assert all(off[i] + off[7 - i] == diagonal for i in range(8))
+    g = np.full((2, 8), 0.01, dtype=np.float32)
+    g[0, [2, 5]] = 1.2  # opposite: covered
+    g[1, [0, 1]] = 1.2  # an edge apart: not
+    covered = octree._diagonals_cover(g, np.ones(2, dtype=np.float32))
+    assert covered.tolist() == [True, False]

@@ -63,19 +63,17 @@ Child certification (``prune=True``, the default)
     slope at most L has no zero within |g_a| / L of a, nor within |g_b| / L of b; a child whose
     two exact corners share a sign and whose cube is covered by those two balls holds no zero
     (:func:`_two_balls_cover`, an exact test: equal radii need |g| > L * sqrt(5)/2 * h, a far
-    corner lets the other be nearer; 6-9 % fewer evaluations on the shipped model's fields than
-    that equal-radii rule alone, the same meshes).  It is *certified*: its other nodes are not
-    evaluated (their interpolated values get that sign where they lack it) and it is not refined
-    further.  Only the nodes of the remaining (uncertain) children are evaluated, and only those
-    children are tested for the next level.  With the local bound the finest level also
-    certifies a child when both corners pass the equal-radii rule with ``finest_safety_factor``
-    (default 0.5) in place of L's factor: nothing is refined after it, and tracing completes any
-    surface that the tighter test cuts off.  (The two-ball test at that factor would save
-    another 8 % on the table's field, but lost a node of a part 1.1 fine cells thick in 2 of
-    5000 random unions of spheres and boxes where this rule lost none.)  A cell whose corners,
-    evaluated for its neighbours, turn out to disagree in sign although it was certified (the
-    field was steeper there than assumed) is tested for refinement like an uncertain one.
-    ``prune=False`` evaluates every node of every child (lipschitz bound only, for comparison).
+    corner lets the other be nearer).  It is *certified*: its other nodes are not evaluated
+    (their interpolated values get that sign where they lack it) and it is not refined further.
+    Only the nodes of the remaining (uncertain) children are evaluated, and only those children
+    are tested for the next level.  With the local bound the finest level, after which nothing
+    is refined and tracing completes any surface a tight test cuts off, is bolder: its two-ball
+    test takes L x :data:`FINEST_COVER_FACTOR` (0.7), and it also certifies a child when both
+    corners pass the equal-radii rule with ``finest_safety_factor`` (0.5) in place of L's
+    factor.  A cell whose corners, evaluated for its neighbours, turn out to disagree in sign
+    although it was certified (the field was steeper there than assumed) is tested for
+    refinement like an uncertain one.  ``prune=False`` evaluates every node of every child
+    (lipschitz bound only, for comparison).
 
 Surface tracing (with ``prune``)
     After a level's evaluations, every node whose exact sign differs from the coarser levels'
@@ -132,6 +130,12 @@ LOCAL_SAFETY_FACTOR = 1.0
 #: 0.25 saved another 12-15 % of evaluations on the shipped model's fields but lost whole rods
 #: thinner than one fine cell that dense still sampled (tests/test_reliability.py, hypothesis).
 FINEST_SAFETY_FACTOR = 0.5
+#: bound="local": the finest level's two-ball test (:func:`_two_balls_cover`) takes L x this
+#: (at least ``finest_safety_factor``, at most ``safety_factor``).  0.5 saved another 2 % on the
+#: table's field but lost a node of a part 1.1 fine cells thick in 2 of 5000 random unions of
+#: spheres and boxes; 0.7 lost nothing the equal-radii rule kept in 10000 (1.0: 3 % more
+#: evaluations on the table).
+FINEST_COVER_FACTOR = 0.7
 #: Cells per axis of the dense coarsest level.  16 rather than 32: with the local bound every
 #: analytic test field (thin plate, rods, sub-cell sphere) comes out as dense from a base of 8
 #: already, and the shipped model's fields as with 32, for ~25k fewer evaluations (a third of
@@ -708,7 +712,8 @@ def evaluate_grid(
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
         elif prune:
             finest = li + 1 == len(levels)
-            margin = certification_margin(cells, safety_factor) * (1.0 + 1e-6) * refined_slope
+            factor = min(safety_factor, max(FINEST_COVER_FACTOR, finest_safety_factor)) if finest else safety_factor
+            margin = certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope
             grid, evaluated, candidates, n_certified, exact = _refine_level(
                 grid, refined, cells, stride, li, evaluator, level32, margin,
                 want_candidates=not finest, exact=exact,

@@ -14,8 +14,11 @@ octree counts and times are a worst case, not the shipped behaviour).
     python bench/bench_reconstruct.py --compare-model /tmp/model_v010   # vs a previous model
     python bench/bench_reconstruct.py --compare-extra="--precision int8"   # same model, int8 run
     python bench/bench_reconstruct.py --compare-command="NUMPY_MADVISE_HUGEPAGE=1 disn"
-    python bench/bench_reconstruct.py --compare-command="PYTHONPATH=/tmp/old python -m disn_cli" \
+    python bench/bench_reconstruct.py --compare-command="PYTHONPATH=/tmp/old python -P -m disn_cli" \
         --compare-model /tmp/old/disn_cli/weights                     # against an older checkout
+
+(``-P``, Python >= 3.11: without it ``python -m`` puts the working directory first on sys.path, and run from the
+repository it imports the working tree's disn_cli, not /tmp/old's.)
 """
 
 from __future__ import annotations
@@ -124,7 +127,8 @@ def main(argv=None) -> int:
     parser.add_argument("--compare-command", default=None,
                         help="launcher of the interleaved comparison runs (one string; leading NAME=VALUE "
                              "words set environment variables), e.g. --compare-command='NUMPY_MADVISE_HUGEPAGE=1 "
-                             "disn' or 'PYTHONPATH=/tmp/old python -m disn_cli'; without --compare-model they "
+                             "disn' or 'PYTHONPATH=/tmp/old python -P -m disn_cli' (-P: else the working "
+                             "directory's disn_cli wins); without --compare-model they "
                              "run the same model")
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
     parser.add_argument("--quick", action="store_true")

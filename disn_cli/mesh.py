@@ -342,7 +342,14 @@ def scaled(mesh: Mesh, scale: float) -> Mesh:
     scale = float(scale)
     if not (np.isfinite(scale) and scale > 0):
         raise UsageError(f"--scale must be a positive number, got {scale}")
+    extent = float(np.abs(mesh.vertices).max()) * scale if mesh.n_vertices else 0.0
+    if not extent <= MAX_COORDINATE:
+        raise UsageError(f"--scale {scale:g} puts vertices {extent:.3g} units out; at most {MAX_COORDINATE:g}")
     return Mesh(mesh.vertices * np.float32(scale), mesh.faces, mesh.vertex_colors)
+
+
+#: The largest vertex coordinate the writers take (the text formats write fixed point in int64).
+MAX_COORDINATE = 1e15
 
 
 # --------------------------------------------------------------------------------------------
@@ -467,6 +474,8 @@ def _coordinate_decimals(vertices: np.ndarray) -> int:
     top = float(np.abs(vertices).max()) if len(vertices) else 1.0
     if not np.isfinite(top):
         raise ValueError("mesh has non-finite vertex coordinates")
+    if top > MAX_COORDINATE:  # 10**decimals * top would overflow int64
+        raise ValueError(f"vertex coordinates up to {top:.3g}: at most {MAX_COORDINATE:g} can be written as text")
     return int(np.clip(7 - np.floor(np.log10(max(top, 1e-30))), 1, 15))
 
 

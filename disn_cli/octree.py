@@ -68,7 +68,8 @@ Child certification (``prune=True``, the default)
     Only the nodes of the remaining (uncertain) children are evaluated, and only those children
     are tested for the next level.  With the local bound the finest level, after which nothing
     is refined and tracing completes any surface a tight test cuts off, is bolder: its two-ball
-    test takes L x :data:`FINEST_COVER_FACTOR` (0.7), and it also certifies a child when both
+    test takes the slope x :data:`FINEST_COVER_FACTOR` (0.7) in place of the safety factor's 1.0,
+    and it also certifies a child when both
     corners pass the equal-radii rule with ``finest_safety_factor`` (0.5) in place of L's
     factor.  A cell whose corners, evaluated for its neighbours, turn out to disagree in sign
     although it was certified (the field was steeper there than assumed) is tested for
@@ -130,8 +131,9 @@ LOCAL_SAFETY_FACTOR = 1.0
 #: 0.25 saved another 12-15 % of evaluations on the shipped model's fields but lost whole rods
 #: thinner than one fine cell that dense still sampled (tests/test_reliability.py, hypothesis).
 FINEST_SAFETY_FACTOR = 0.5
-#: bound="local": the finest level's two-ball test (:func:`_two_balls_cover`) takes L x this
-#: (at least ``finest_safety_factor``, at most ``safety_factor``).  0.5 saved another 2 % on the
+#: bound="local": the finest level's two-ball test (:func:`_two_balls_cover`) takes the measured
+#: slope x this in place of ``safety_factor`` (when that is larger; never below
+#: ``finest_safety_factor``).  0.5 saved another 2 % on the
 #: table's field but lost a node of a part 1.1 fine cells thick in 2 of 5000 random unions of
 #: spheres and boxes; 0.7 lost nothing the equal-radii rule kept in 10000 (1.0: 3 % more
 #: evaluations on the table).
@@ -445,7 +447,8 @@ def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int,
     corners that then flip sign seed the next round, until no such cell is left.
 
     flat / exact: the level's (nodes**3,) values and exact-mask, updated in place.  seeds:
-    exact nodes whose sign differs from the coarser levels' prediction.  Returns (points
+    nodes whose sign may disagree with a neighbour's unexpectedly (exact nodes whose sign
+    differs from the coarser levels' prediction, nodes a certification gave a sign).  Returns (points
     evaluated, the cells that were completed, every node that flipped: the seeds and the
     later rounds' seeds).  Progress continues from ``offset`` points.
     """
@@ -498,10 +501,11 @@ def _two_balls_cover(g_a: np.ndarray, g_b: np.ndarray, slope_h: np.ndarray) -> n
     def root(x):
         return np.sqrt(np.maximum(x, np.float32(0.0)))
 
-    skew = root(ra2 - one) <= one - root(rb2 - one)
-    from_a = ra <= one - root(rb2 - np.float32(2.0))
-    from_b = rb <= one - root(ra2 - np.float32(2.0))
-    return ~(skew | from_a | from_b)
+    # each edge class covered (strict comparisons: a NaN radius covers nothing)
+    skew = root(ra2 - one) > one - root(rb2 - one)
+    from_a = ra > one - root(rb2 - np.float32(2.0))
+    from_b = rb > one - root(ra2 - np.float32(2.0))
+    return skew & from_a & from_b
 
 
 def _diagonals_cover(g: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
@@ -550,6 +554,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     low = _offsets(nodes, (0, 1))
     need = np.zeros(nodes ** 3, dtype=bool)
     uncertain_parts = []
+    fixed_parts = []  # interpolated nodes given the sign of a certified child
     n_certified = 0
     for start in range(0, refined.size, _CELL_CHUNK):
         base = _corner_lin(refined[start:start + _CELL_CHUNK], coarse_cells, 2)
@@ -584,6 +589,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
             wrong = v * s8 <= 0
             if wrong.any():
                 flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), m8[wrong])
+                fixed_parts.append(idx[wrong])
         n_certified += int(np.count_nonzero(certified))
         unc = ~certified
         need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
@@ -605,10 +611,13 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     if exact is not None:
         exact[centre] = True
         exact[lin] = True
-        # nodes whose exact sign differs from what the coarser levels predicted there
+        # nodes whose exact sign differs from what the coarser levels predicted there, and the
+        # nodes whose sign the certification set: two certified children of opposite signs
+        # (the field steeper than the bound) can share one, which then has the wrong sign for
+        # one of them, so its cells may change sign with no node ever flipping
         flipped = np.concatenate([centre[(before_centre < 0) != (flat[centre] < level32)],
-                                  lin[(before < 0) != (flat[lin] < level32)]])
-        del before, before_centre
+                                  lin[(before < 0) != (flat[lin] < level32)], *fixed_parts])
+        del before, before_centre, fixed_parts
         n_closed, closed_cells, flips = _close_surface(flat, exact, nodes, stride, level_index, evaluator,
                                                        level32, flipped, n_evaluated)
         n_evaluated += n_closed
@@ -620,8 +629,9 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
             # A cell whose corners all became exact for its neighbours and show a sign change,
             # though it was certified (the field is steeper there than the bound) or lies in an
             # unrefined parent: nothing in it would ever be refined.  Its sign change needs a
-            # node that flipped (certified and unrefined cells start with one sign at every
-            # corner), so the cells around the flips are all there is to check.
+            # node that flipped or whose sign a certification set (certified and unrefined
+            # cells otherwise start with one sign at every corner), so the cells around those
+            # (the tracing's seeds) are all there is to check.
             around = _cells_around(flips, nodes)
             corners = _corner_lin(around, cells, 1)[:, None] + low[None, :]
             inside_now = flat[corners] < level32
@@ -712,7 +722,7 @@ def evaluate_grid(
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
         elif prune:
             finest = li + 1 == len(levels)
-            factor = min(safety_factor, max(FINEST_COVER_FACTOR, finest_safety_factor)) if finest else safety_factor
+            factor = max(finest_safety_factor, min(safety_factor, FINEST_COVER_FACTOR)) if finest else safety_factor
             margin = certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope
             grid, evaluated, candidates, n_certified, exact = _refine_level(
                 grid, refined, cells, stride, li, evaluator, level32, margin,

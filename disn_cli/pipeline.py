@@ -51,7 +51,7 @@ class Options:
             raise UsageError(f"--resolution {self.resolution}: must be between 8 and 1024")
         if self.octree_bound not in ("local", "lipschitz"):
             raise UsageError(f"--octree-bound {self.octree_bound!r}: choose 'local' or 'lipschitz'")
-        lowest = octree.MIN_LOCAL_BASE_RESOLUTION if self.octree_bound == "local" else 4
+        lowest = octree.MIN_LOCAL_BASE_RESOLUTION if self.octree_bound == "local" and not self.dense else 4
         if self.base_resolution < lowest or self.base_resolution > self.resolution:
             raise UsageError(f"--base-resolution {self.base_resolution}: must be between {lowest} and "
                              f"--resolution with --octree-bound {self.octree_bound}")

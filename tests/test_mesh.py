@@ -315,9 +315,12 @@ def test_scaled(small_colored):
     np.testing.assert_array_equal(s.faces, small_colored.faces)
     np.testing.assert_array_equal(s.vertex_colors, small_colored.vertex_colors)
     assert M.signed_volume(s) > 0
-    for bad in (0.0, -1.0, float("nan")):
+    for bad in (0.0, -1.0, float("nan"), 1e30):  # 1e30: coordinates past what the writers take
         with pytest.raises(UsageError):
             M.scaled(small_colored, bad)
+    huge = M.Mesh(np.array([[1e18, 1.0, 0.0], [0, 1, 0], [0, 0, 1]]), np.array([[0, 1, 2]]))
+    with pytest.raises(ValueError, match="at most"):  # int64 fixed point would overflow
+        M.mesh_bytes(huge, "obj")
 
 
 def test_mesh_validates_indices():
@@ -411,9 +414,10 @@ def _reference_fixed(x: float, decimals: int) -> str:
 
 
 def test_text_numbers_match_python_formatting():
-    """The word-table formatter writes exactly what str() and fixed-point formatting write, for
-    integers of one to five base-1000 groups (the int32 and int64 paths) and every decimals
-    count the OBJ writer uses, whole parts below and above 100 included."""
+    """The word-table formatter writes exactly what str() writes for integers of one to five
+    base-1000 groups (the int32 and int64 paths), and for floats the fixed point of
+    rint(|x| 10**d) (the writer's rounding, as before the word tables) for every decimals
+    count d the OBJ writer uses, whole parts below and above 100 included."""
     rng = np.random.default_rng(7)
     for top in [0, 9, 999, 1000, 10**6, 2**31 - 1, 2**31 + 5, 10**13]:
         q = np.concatenate([rng.integers(0, top + 1, 3000), [0, top],

@@ -539,6 +539,7 @@ def test_two_balls_cover_is_exact():
     rb = np.concatenate([rng.uniform(0, 2, 400), [np.sqrt(5) / 2 + 1e-4, np.sqrt(5) / 2 - 1e-4, 0.3, 1.8]])
     covered = octree._two_balls_cover(ra.astype(np.float32), rb.astype(np.float32), np.float32(1.0))
     assert covered[-4] and not covered[-3]  # equal radii: the sqrt(5)/2 rule
+    assert not octree._two_balls_cover(np.float32(np.nan), np.float32(2.0), np.float32(1.0))
     assert covered[-2] and covered[-1]  # one far corner (r > sqrt(3) - reach) lets the other be near
     n_covered = 0
     for a, b, c in zip(ra, rb, covered):
@@ -552,18 +553,34 @@ def test_two_balls_cover_is_exact():
     assert 50 < n_covered < 390  # both outcomes well represented
 
 
-@pytest.mark.parametrize("name", list(SHAPES))
-@pytest.mark.parametrize("kw", [dict(bound="lipschitz", safety_factor=0.3), dict(safety_factor=0.3),
-                                dict(finest_safety_factor=0.2)], ids=["lipschitz-0.3", "local-0.3", "finest-0.2"])
-def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(name, kw, dense_grids):
+#: Fields and bounds far below their slope.  The last two need the re-checks: the torus's
+#: certified children of opposite signs share nodes (the sign set by one certification is wrong
+#: for the other, 116 interpolated sign-change ends before those nodes seeded the tracing); the
+#: two spheres have cells whose corners all became exact for their neighbours with a sign
+#: change, never refined (4 interpolated ends before they were added to the candidates).
+LOW_BOUND_CASES = {
+    **{f"{name}-{label}": (SHAPES[name], DEFAULT_BASE_RESOLUTION, kw)
+       for name in SHAPES
+       for label, kw in (("lipschitz-0.3", dict(bound="lipschitz", safety_factor=0.3)),
+                         ("local-0.3", dict(safety_factor=0.3)), ("finest-0.2", dict(finest_safety_factor=0.2)))
+       if not (name in ("thin_plate", "thin_rod", "slanted_rod") and label != "finest-0.2")},  # lost whole
+    "flat-torus-local-0.3": (torus(0.45, 0.1, 10.0), 16, dict(safety_factor=0.3)),
+    "flat-torus-lipschitz-0.3": (torus(0.45, 0.1, 10.0), 16, dict(bound="lipschitz", safety_factor=0.3)),
+    "two-spheres-lipschitz-0.2": (union(sphere((0.2, 0.1, 0.0), 0.2), sphere((-0.3, -0.1, 0.05), 0.25)), 8,
+                                  dict(bound="lipschitz", safety_factor=0.2)),
+}
+
+
+@pytest.mark.parametrize("case", list(LOW_BOUND_CASES))
+def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(case):
     """With a bound far below the field's slope parts can be lost, but every edge along which
     the octree's grid changes sign must still have exact values at both ends (marching cubes
-    interpolates its vertex there): certified cells whose corners turn out mixed are completed
-    and traced.  (Before that re-check, the torus with the local bound at 0.3 had 8 such ends
-    interpolated.)"""
-    grid, _ = evaluate_grid(SHAPES[name], RES, DEFAULT_BASE_RESOLUTION, **kw)
-    dense = dense_grids[name]
+    interpolates its vertex there)."""
+    field, base, kw = LOW_BOUND_CASES[case]
+    grid, _ = evaluate_grid(field, RES, base, **kw)
+    dense = evaluate_dense(field, RES)[0]
     inside = grid < 0
+    assert inside.any() and not inside.all()
     for axis in range(3):
         lo = [slice(None)] * 3
         hi = [slice(None)] * 3
@@ -574,13 +591,13 @@ def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(name, kw, dense_
 
 
 def test_a_level_with_no_candidates_refines_nothing_after_it():
-    """When every child of a level is certified, the next level has nothing to refine (a stale
-    slope array from the level before used to crash it)."""
-    grid, stats = evaluate_grid(SHAPES["thin_rod"], RES, DEFAULT_BASE_RESOLUTION, bound="lipschitz",
-                                safety_factor=0.3)
+    """When no cell of a level is refined, the next levels have nothing to do (the slope array
+    of the level before used to be kept, and its size crashed the next level)."""
+    def field(p):
+        return (np.linalg.norm(p, axis=1) + 0.03).astype(np.float32)  # no surface; refined near 0
+    _, stats = evaluate_grid(field, RES, DEFAULT_BASE_RESOLUTION, safety_factor=1.5)
     refined = [lv["refined_cells"] for lv in stats.per_level]
-    assert 0 in refined[:-1]
-    assert grid.shape == (RES + 1,) * 3
+    assert refined[0] > 0 and refined[1] > 0 and refined[2] == 0 and len(refined) == 4
 
 
 def test_diagonals_cover_pairs_opposite_corners():
@@ -590,8 +607,9 @@ def test_diagonals_cover_pairs_opposite_corners():
     off = octree._offsets(nodes, (0, 1))
     diagonal = (nodes + 1) * nodes + 1  # offset of corner (1, 1, 1)
     assert all(off[i] + off[7 - i] == diagonal for i in range(8))
-    g = np.full((2, 8), 0.01, dtype=np.float32)
-    g[0, [2, 5]] = 1.2  # opposite: covered
-    g[1, [0, 1]] = 1.2  # an edge apart: not
-    covered = octree._diagonals_cover(g, np.ones(2, dtype=np.float32))
-    assert covered.tolist() == [True, False]
+    pairs = [(i, j) for i in range(8) for j in range(i + 1, 8)]
+    g = np.full((len(pairs), 8), 0.01, dtype=np.float32)
+    for row, (i, j) in enumerate(pairs):
+        g[row, [i, j]] = 1.2  # beyond sqrt(5)/2, below sqrt(3): a pair covers only if opposite
+    covered = octree._diagonals_cover(g, np.ones(len(pairs), dtype=np.float32))
+    assert covered.tolist() == [i + j == 7 for i, j in pairs]

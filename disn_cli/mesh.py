@@ -342,10 +342,12 @@ def scaled(mesh: Mesh, scale: float) -> Mesh:
     scale = float(scale)
     if not (np.isfinite(scale) and scale > 0):
         raise UsageError(f"--scale must be a positive number, got {scale}")
-    extent = float(np.abs(mesh.vertices).max()) * scale if mesh.n_vertices else 0.0
+    with np.errstate(over="ignore"):
+        vertices = mesh.vertices * np.float32(scale)
+    extent = float(np.abs(vertices).max()) if mesh.n_vertices else 0.0  # as stored (float32)
     if not extent <= MAX_COORDINATE:
         raise UsageError(f"--scale {scale:g} puts vertices {extent:.3g} units out; at most {MAX_COORDINATE:g}")
-    return Mesh(mesh.vertices * np.float32(scale), mesh.faces, mesh.vertex_colors)
+    return Mesh(vertices, mesh.faces, mesh.vertex_colors)
 
 
 #: The largest vertex coordinate the writers take (the text formats write fixed point in int64).

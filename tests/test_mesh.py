@@ -318,6 +318,11 @@ def test_scaled(small_colored):
     for bad in (0.0, -1.0, float("nan"), 1e30):  # 1e30: coordinates past what the writers take
         with pytest.raises(UsageError):
             M.scaled(small_colored, bad)
+    edge = M.Mesh(np.array([[0.22063753008842468, 0, 0], [0, 1e-3, 0], [0, 0, 1e-3]]), np.array([[0, 1, 2]]))
+    try:  # float32 rounding of the scaled vertices could pass the check and fail the writer
+        M.mesh_bytes(M.scaled(edge, 4532320442065506.0), "obj")
+    except UsageError:
+        pass
     huge = M.Mesh(np.array([[1e18, 1.0, 0.0], [0, 1, 0], [0, 0, 1]]), np.array([[0, 1, 2]]))
     with pytest.raises(ValueError, match="at most"):  # int64 fixed point would overflow
         M.mesh_bytes(huge, "obj")

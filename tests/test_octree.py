@@ -557,7 +557,8 @@ def test_two_balls_cover_is_exact():
 #: certified children of opposite signs share nodes (the sign set by one certification is wrong
 #: for the other, 116 interpolated sign-change ends before those nodes seeded the tracing); the
 #: two spheres have cells whose corners all became exact for their neighbours with a sign
-#: change, never refined (4 interpolated ends before they were added to the candidates).
+#: change, never refined (4 interpolated ends with the check that adds them to the candidates
+#: removed).
 LOW_BOUND_CASES = {
     **{f"{name}-{label}": (SHAPES[name], DEFAULT_BASE_RESOLUTION, kw)
        for name in SHAPES

@@ -476,8 +476,6 @@ def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int,
     return n_evaluated, done, np.concatenate(flipped)
 
 
-
-
 def _two_balls_cover(g_a: np.ndarray, g_b: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
     """Whether a cube of edge h is covered by two balls at opposite corners a and b, of radii
     |g_a| / L and |g_b| / L (``slope_h`` = L h; arrays broadcast): then a field of slope <= L

@@ -360,7 +360,7 @@ MAX_COORDINATE = 1e15
 # column from small lookup tables of words, and its zero bytes are deleted in one pass at the
 # end (bytes.translate, ~4x faster than a boolean-mask compaction).  Numbers are written three
 # digits per word, and a separator rides in the spare byte of a number's last word: the table
-# mesh at 256^3 (145k vertices with colours, 290k faces) formats in 0.05 s instead of 0.14 s
+# mesh at 256^3 (145k vertices with colours, 290k faces) formats in ~0.06 s instead of ~0.14 s
 # with digit-by-digit arithmetic (bench/bench_write.py), byte for byte the same text.
 
 

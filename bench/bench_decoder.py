@@ -45,8 +45,9 @@ def _session(path, threads=0, level="all", spinning=True):
 
     from disn_cli.runtime import session_options
 
-    return ort.InferenceSession(str(path), session_options(threads, spinning, level),
-                                providers=["CPUExecutionProvider"])
+    return ort.InferenceSession(
+        str(path), session_options(threads, spinning, level), providers=["CPUExecutionProvider"]
+    )
 
 
 def _points(n: int, seed: int = 0) -> np.ndarray:
@@ -158,8 +159,13 @@ def derived(path: Path, kind: str) -> Path:
         from onnxruntime.quantization import QuantType, quantize_dynamic
 
         # int8: one scale per weight tensor; int8pc: one per output channel
-        quantize_dynamic(str(path), str(out), weight_type=QuantType.QInt8, per_channel=kind == "int8pc",
-                         op_types_to_quantize=["MatMul", "Gemm"])
+        quantize_dynamic(
+            str(path),
+            str(out),
+            weight_type=QuantType.QInt8,
+            per_channel=kind == "int8pc",
+            op_types_to_quantize=["MatMul", "Gemm"],
+        )
     else:
         raise ValueError(f"unknown precision {kind!r}: fp16 | int8 | int8pc")
     return out

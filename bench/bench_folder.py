@@ -59,18 +59,22 @@ def main(argv=None) -> int:
         f"{' '.join(common)} || exit 1; done"
     )
     (root / "loop").mkdir()
+
     def row(label, proc, wall, rss, wall_loop, rss_note=""):
         ok = proc.returncode == 0
-        return [label, args.images, f"{wall:.1f}",
-                f"{60 * args.images / wall:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
-                f"{wall_loop / wall:.2f}x", f"{rss / 1024:.0f}{rss_note}"]
+        return [
+            label,
+            args.images,
+            f"{wall:.1f}",
+            f"{60 * args.images / wall:.1f}" if ok else f"failed: {proc.stderr[-200:]}",
+            f"{wall_loop / wall:.2f}x",
+            f"{rss / 1024:.0f}{rss_note}",
+        ]
 
     proc, wall_loop, rss_loop = run_measured(["bash", "-c", loop])
     rows.append(row("shell loop (1 process per image)", proc, wall_loop, rss_loop, wall_loop))
     # folder mode: one process, one model
-    proc, wall, rss = run_measured(
-        [*disn_command(), "reconstruct", str(folder), "-o", str(root / "folder"), *common]
-    )
+    proc, wall, rss = run_measured([*disn_command(), "reconstruct", str(folder), "-o", str(root / "folder"), *common])
     rows.append(row("folder mode (1 process)", proc, wall, rss, wall_loop))
     for jobs in args.jobs:
         proc, wall, rss = run_measured(

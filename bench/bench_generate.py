@@ -39,8 +39,16 @@ def main() -> None:
             seconds = time.perf_counter() - t
         shapes = args.per_category * len(CATEGORIES)
         rate = shapes / seconds * 60
-        rows.append([f"{args.views} views {args.size}px, aux={'yes' if aux else 'no'}", shapes, seconds, rate,
-                     shapes * args.views / seconds, 13 * 200 / rate])
+        rows.append(
+            [
+                f"{args.views} views {args.size}px, aux={'yes' if aux else 'no'}",
+                shapes,
+                seconds,
+                rate,
+                shapes * args.views / seconds,
+                13 * 200 / rate,
+            ]
+        )
     print(f"Machine: {machine()}; jobs {args.jobs}; procedural shape alone: {shape_s * 1000:.0f} ms\n")
     print(table(["setting", "shapes", "seconds", "shapes/min", "views/s", "13x200 set (min)"], rows))
 

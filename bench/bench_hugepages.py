@@ -45,8 +45,9 @@ print(json.dumps({{"fresh": fresh, "reused": reused}}))
 
 def run_child(setting: str, grids: int) -> dict:
     env = {**os.environ, "NUMPY_MADVISE_HUGEPAGE": setting, "PYTHONPATH": str(REPO)}
-    out = subprocess.run([sys.executable, "-c", CHILD.format(grids=grids)], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD.format(grids=grids)], env=env, check=True, capture_output=True, text=True
+    ).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -63,15 +64,31 @@ def main(argv=None) -> int:
     for setting, runs in results.items():
         fresh = np.array([r["fresh"] for r in runs])
         reused = np.array([r["reused"] for r in runs])
-        rows.append([f"NUMPY_MADVISE_HUGEPAGE={setting}" + (" (disn)" if setting == "0" else " (numpy's default)"),
-                     f"{np.median(fresh):.3f}", f"{fresh.min():.3f} - {fresh.max():.3f}",
-                     f"{np.median(reused):.3f}", f"{reused.min():.3f} - {reused.max():.3f}"])
+        rows.append(
+            [
+                f"NUMPY_MADVISE_HUGEPAGE={setting}" + (" (disn)" if setting == "0" else " (numpy's default)"),
+                f"{np.median(fresh):.3f}",
+                f"{fresh.min():.3f} - {fresh.max():.3f}",
+                f"{np.median(reused):.3f}",
+                f"{reused.min():.3f} - {reused.max():.3f}",
+            ]
+        )
     thp = Path("/sys/kernel/mm/transparent_hugepage/enabled")
     policy = thp.read_text().strip() if thp.is_file() else "not available"
     print(f"Machine: {machine()}; {load_note()}")
     print(f"Transparent huge pages: {policy}; {args.rounds} interpreters per setting, {args.grids} grids each\n")
-    print(table(["setting", "fresh memory: s per 257^3 grid (median)", "range",
-                 "right after freeing a grid: s per grid (median)", "range"], rows))
+    print(
+        table(
+            [
+                "setting",
+                "fresh memory: s per 257^3 grid (median)",
+                "range",
+                "right after freeing a grid: s per grid (median)",
+                "range",
+            ],
+            rows,
+        )
+    )
     return 0
 
 

@@ -80,9 +80,11 @@ def run_field(
     rows = []
     for res in resolutions:
         results = {}
-        methods = [("octree", dict()),
-                   ("octree-lipschitz", dict(bound="lipschitz", safety_factor=safety)),
-                   ("octree-plain", dict(bound="lipschitz", safety_factor=safety, prune=False))]
+        methods = [
+            ("octree", dict()),
+            ("octree-lipschitz", dict(bound="lipschitz", safety_factor=safety)),
+            ("octree-plain", dict(bound="lipschitz", safety_factor=safety, prune=False)),
+        ]
         if res <= dense_max:
             methods.append(("dense", None))
         for name, kw in methods:

@@ -70,13 +70,13 @@ def lookup(grid: np.ndarray):
 def floor_nodes(inside: np.ndarray) -> int:
     """Nodes of the cells whose corners disagree in sign."""
     c = inside.shape[0] - 1
-    corners = [inside[a:a + c, b:b + c, e:e + c] for a in (0, 1) for b in (0, 1) for e in (0, 1)]
+    corners = [inside[a : a + c, b : b + c, e : e + c] for a in (0, 1) for b in (0, 1) for e in (0, 1)]
     mixed = np.logical_or.reduce(corners) & ~np.logical_and.reduce(corners)
     nodes = np.zeros_like(inside)
     for a in (0, 1):
         for b in (0, 1):
             for e in (0, 1):
-                nodes[a:a + c, b:b + c, e:e + c] |= mixed
+                nodes[a : a + c, b : b + c, e : e + c] |= mixed
     return int(nodes.sum())
 
 
@@ -108,18 +108,39 @@ def main(argv=None) -> int:
             kw = dict(kw)
             base = kw.pop("base_resolution", octree.DEFAULT_BASE_RESOLUTION)
             got, stats = octree.evaluate_grid(fn, args.resolution, base, 8192, **kw)
-            rows.append([short(path), label, stats.evaluated_points,
-                         f"{stats.dense_points / stats.evaluated_points:.1f}x",
-                         f"{stats.bookkeeping_seconds:.3f}",
-                         int(((got < 0) != inside).sum()),
-                         f"{dense_parts} / {ndimage.label(got < 0)[1]}",
-                         f"{floor} ({stats.dense_points / floor:.0f}x)"])
+            rows.append(
+                [
+                    short(path),
+                    label,
+                    stats.evaluated_points,
+                    f"{stats.dense_points / stats.evaluated_points:.1f}x",
+                    f"{stats.bookkeeping_seconds:.3f}",
+                    int(((got < 0) != inside).sum()),
+                    f"{dense_parts} / {ndimage.label(got < 0)[1]}",
+                    f"{floor} ({stats.dense_points / floor:.0f}x)",
+                ]
+            )
         print(f"  done: {short(path)}", file=sys.stderr)
     print(f"Machine: {machine()}; {load_note()}")
-    print(f"Model {short(model_dir)}; {args.resolution} cells ({(args.resolution + 1) ** 3:,} dense "
-          "evaluations); octree runs on a lookup of the model's dense grid\n")
-    print(table(["input", "octree", "evaluated", "fewer than dense", "bookkeeping s", "nodes of other sign",
-                 "inside parts (dense / octree)", "floor: nodes of sign-change cells"], rows))
+    print(
+        f"Model {short(model_dir)}; {args.resolution} cells ({(args.resolution + 1) ** 3:,} dense "
+        "evaluations); octree runs on a lookup of the model's dense grid\n"
+    )
+    print(
+        table(
+            [
+                "input",
+                "octree",
+                "evaluated",
+                "fewer than dense",
+                "bookkeeping s",
+                "nodes of other sign",
+                "inside parts (dense / octree)",
+                "floor: nodes of sign-change cells",
+            ],
+            rows,
+        )
+    )
     return 0
 
 

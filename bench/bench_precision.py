@@ -99,8 +99,7 @@ def main(argv=None) -> int:
                 for kind, m in models.items():
                     fn = m.sdf_function(ref_model.K, RT, features)
                     t = time.perf_counter()
-                    grid, stats = octree.evaluate_grid(fn, args.resolution, opts.base_resolution,
-                                                       opts.batch_points)
+                    grid, stats = octree.evaluate_grid(fn, args.resolution, opts.base_resolution, opts.batch_points)
                     seconds[kind].append(time.perf_counter() - t)
                     grids[kind], evaluations[kind] = grid, stats.evaluated_points
             meshes = {k: surface(g) for k, g in grids.items()}
@@ -112,16 +111,38 @@ def main(argv=None) -> int:
                 if gt is not None and mesh is not None:
                     e = metrics.evaluate_meshes(mesh.vertices, mesh.faces, gt.vertices, gt.faces)
                     cd_gt = f"{e['cd_x1000']:.2f}"
-                rows.append([short(img), kind, evaluations[kind], f"{median(seconds[kind]):.3f}",
-                             f"{median(seconds['fp32']) / median(seconds[kind]):.2f}x",
-                             f"{c['iou']:.4f}", f"{c['cd']:.4f}", cd_gt])
+                rows.append(
+                    [
+                        short(img),
+                        kind,
+                        evaluations[kind],
+                        f"{median(seconds[kind]):.3f}",
+                        f"{median(seconds['fp32']) / median(seconds[kind]):.2f}x",
+                        f"{c['iou']:.4f}",
+                        f"{c['cd']:.4f}",
+                        cd_gt,
+                    ]
+                )
             print(f"done {short(img)}", file=sys.stderr, flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"# Reduced precision in the octree ({model_dir}, {args.resolution}^3)\n")
     print(f"{machine()}; {load_note()}; {args.runs} interleaved round(s)\n")
-    print(table(["input", "precision", "evaluations", "octree s", "speed-up vs fp32", "IoU vs fp32",
-                 "CD x1000 vs fp32", "CD x1000 vs GT"], rows))
+    print(
+        table(
+            [
+                "input",
+                "precision",
+                "evaluations",
+                "octree s",
+                "speed-up vs fp32",
+                "IoU vs fp32",
+                "CD x1000 vs fp32",
+                "CD x1000 vs GT",
+            ],
+            rows,
+        )
+    )
     return 0
 
 

@@ -51,8 +51,16 @@ from bench.timing import (  # noqa: E402
 STAGES = ("load", "preprocess", "pose", "encoder", "octree", "marching_cubes", "cleanup", "colors", "write")
 
 
-def reconstruct_once(image: Path, out: Path, model: Path, resolution: int, fmt: str, extra: list[str],
-                     command: list[str] | None = None, env: dict[str, str] | None = None):
+def reconstruct_once(
+    image: Path,
+    out: Path,
+    model: Path,
+    resolution: int,
+    fmt: str,
+    extra: list[str],
+    command: list[str] | None = None,
+    env: dict[str, str] | None = None,
+):
     """One ``reconstruct`` process: (JSON record or None, wall s, peak RSS KiB, error or None).
     ``command``: the launcher (default :func:`disn_command`); ``env``: variables added to ours."""
     cmd = [
@@ -117,19 +125,29 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)"
     )
-    parser.add_argument("--compare-model", type=Path, default=None,
-                        help="another model (e.g. the previous release) run interleaved with --model, "
-                             "run for run, so that the machine's drift hits both alike")
-    parser.add_argument("--compare-extra", default=None,
-                        help="reconstruct flags of the interleaved comparison runs (one string, e.g. "
-                             "--compare-extra='--precision int8'); without --compare-model they run "
-                             "the same model")
-    parser.add_argument("--compare-command", default=None,
-                        help="launcher of the interleaved comparison runs (one string; leading NAME=VALUE "
-                             "words set environment variables), e.g. --compare-command='NUMPY_MADVISE_HUGEPAGE=1 "
-                             "disn' or 'PYTHONPATH=/tmp/old python -P -m disn_cli' (-P: else the working "
-                             "directory's disn_cli wins); without --compare-model they "
-                             "run the same model")
+    parser.add_argument(
+        "--compare-model",
+        type=Path,
+        default=None,
+        help="another model (e.g. the previous release) run interleaved with --model, "
+        "run for run, so that the machine's drift hits both alike",
+    )
+    parser.add_argument(
+        "--compare-extra",
+        default=None,
+        help="reconstruct flags of the interleaved comparison runs (one string, e.g. "
+        "--compare-extra='--precision int8'); without --compare-model they run "
+        "the same model",
+    )
+    parser.add_argument(
+        "--compare-command",
+        default=None,
+        help="launcher of the interleaved comparison runs (one string; leading NAME=VALUE "
+        "words set environment variables), e.g. --compare-command='NUMPY_MADVISE_HUGEPAGE=1 "
+        "disn' or 'PYTHONPATH=/tmp/old python -P -m disn_cli' (-P: else the working "
+        "directory's disn_cli wins); without --compare-model they "
+        "run the same model",
+    )
     parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
@@ -165,15 +183,30 @@ def main(argv=None) -> int:
                 rss_all.append(rss)
                 if args.compare_model is not None:
                     other_rec, other_wall, _, _ = reconstruct_once(
-                        image, tmp / f"other.{args.format}", args.compare_model, res, args.format, compare_extra,
-                        compare_command, compare_env,
+                        image,
+                        tmp / f"other.{args.format}",
+                        args.compare_model,
+                        res,
+                        args.format,
+                        compare_extra,
+                        compare_command,
+                        compare_env,
                     )
                     if other_rec is not None:
                         other_walls.append(other_wall)
             if recs and other_walls:
                 mine, theirs = float(np.median(walls)), float(np.median(other_walls))
-                compared.append([res, short(image), f"{mine:.2f}", f"{theirs:.2f}", f"{theirs / mine:.2f}x",
-                                 recs[0]["evaluations"], other_rec["evaluations"]])
+                compared.append(
+                    [
+                        res,
+                        short(image),
+                        f"{mine:.2f}",
+                        f"{theirs:.2f}",
+                        f"{theirs / mine:.2f}x",
+                        recs[0]["evaluations"],
+                        other_rec["evaluations"],
+                    ]
+                )
             if not recs:
                 per_image.append([res, short(image), "failed", error, "", "", "", ""])
                 continue
@@ -249,8 +282,20 @@ def main(argv=None) -> int:
         if args.compare_command is not None:
             against += f" run as `{args.compare_command}`"
         print(f"\n### {short(model)} {' '.join(args.extra)} against {against} (interleaved runs, medians)\n")
-        print(table(["cells", "input", "wall s", "compare-model wall s", "speed-up", "evaluations",
-                     "compare-model evaluations"], compared))
+        print(
+            table(
+                [
+                    "cells",
+                    "input",
+                    "wall s",
+                    "compare-model wall s",
+                    "speed-up",
+                    "evaluations",
+                    "compare-model evaluations",
+                ],
+                compared,
+            )
+        )
     print("\n### Process overhead, measured apart (fresh interpreters, median of 3)\n")
     print(table(["piece", "seconds"], [[k, v] for k, v in in_process_overhead(model).items()]))
 

@@ -50,8 +50,9 @@ def digit_obj(mesh) -> bytes:
         q = np.rint(np.abs(x) * 10.0**decimals).astype(np.int64)
         unit = np.int64(10**decimals)
         sign = np.where((x < 0) & (q > 0), np.uint8(ord("-")), np.uint8(0))[:, None]
-        return np.concatenate([sign, int_columns(q // unit), const(".", len(x)),
-                               int_columns(q % unit + unit)[:, 1:]], axis=1)
+        return np.concatenate(
+            [sign, int_columns(q // unit), const(".", len(x)), int_columns(q % unit + unit)[:, 1:]], axis=1
+        )
 
     def rows(fields):
         mat = np.concatenate(fields, axis=1).ravel()
@@ -102,18 +103,26 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         ply = Path(tmp) / "mesh.ply"
-        subprocess.run([*disn_command(), "reconstruct", str(args.image), "-o", str(ply),
-                        "--resolution", str(args.resolution)], check=True, capture_output=True)
+        subprocess.run(
+            [*disn_command(), "reconstruct", str(args.image), "-o", str(ply), "--resolution", str(args.resolution)],
+            check=True,
+            capture_output=True,
+        )
         loaded = trimesh.load(ply, process=False)
-        mesh = M.Mesh(np.asarray(loaded.vertices, np.float32), np.asarray(loaded.faces, np.int64),
-                      np.asarray(loaded.visual.vertex_colors, np.uint8))
+        mesh = M.Mesh(
+            np.asarray(loaded.vertices, np.float32),
+            np.asarray(loaded.faces, np.int64),
+            np.asarray(loaded.visual.vertex_colors, np.uint8),
+        )
         plain = M.Mesh(mesh.vertices, mesh.faces)
         if digit_obj(mesh) != M.mesh_bytes(mesh, "obj"):
             raise SystemExit("the shipped OBJ formatter and the reference disagree on this mesh")
 
-        candidates = {"obj (shipped: word tables)": lambda: M.mesh_bytes(mesh, "obj"),
-                      "obj (digit by digit, up to the sixth session)": lambda: digit_obj(mesh),
-                      "obj without colours": lambda: M.mesh_bytes(plain, "obj")}
+        candidates = {
+            "obj (shipped: word tables)": lambda: M.mesh_bytes(mesh, "obj"),
+            "obj (digit by digit, up to the sixth session)": lambda: digit_obj(mesh),
+            "obj without colours": lambda: M.mesh_bytes(plain, "obj"),
+        }
         for fmt in ("ply", "off", "stl", "glb"):
             candidates[fmt] = lambda fmt=fmt: M.mesh_bytes(mesh, fmt)
         sizes = {name: len(fn()) for name, fn in candidates.items()}
@@ -122,11 +131,15 @@ def main(argv=None) -> int:
         times = interleaved(candidates, args.rounds)
 
     print(f"Machine: {machine()}; {load_note()}")
-    print(f"Mesh: `disn reconstruct {args.image.name} --resolution {args.resolution}`: "
-          f"{mesh.n_vertices:,} vertices (with colours), {mesh.n_faces:,} faces; "
-          f"{args.rounds} interleaved rounds after one warm-up\n")
-    rows = [[name, f"{median(t) * 1000:.1f}", f"{min(t) * 1000:.1f}",
-             f"{sizes[name] / 1e6:.2f}" if name in sizes else "-"] for name, t in times.items()]
+    print(
+        f"Mesh: `disn reconstruct {args.image.name} --resolution {args.resolution}`: "
+        f"{mesh.n_vertices:,} vertices (with colours), {mesh.n_faces:,} faces; "
+        f"{args.rounds} interleaved rounds after one warm-up\n"
+    )
+    rows = [
+        [name, f"{median(t) * 1000:.1f}", f"{min(t) * 1000:.1f}", f"{sizes[name] / 1e6:.2f}" if name in sizes else "-"]
+        for name, t in times.items()
+    ]
     print(table(["stage", "median ms", "best ms", "MB"], rows))
     ref = median(times["obj (digit by digit, up to the sixth session)"])
     new = median(times["obj (shipped: word tables)"])

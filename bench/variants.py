@@ -167,9 +167,11 @@ def _export(module, args, path: Path, inputs, outputs, dynamic) -> None:
         )
 
 
-def export_variants(net: SDFNet, out: Path,
-                    names=("shipped", "separate", "merged", "merged3", "plain", "fast2d", "rawall", "transposed"),
-                    ) -> dict[str, dict]:
+def export_variants(
+    net: SDFNet,
+    out: Path,
+    names=("shipped", "separate", "merged", "merged3", "plain", "fast2d", "rawall", "transposed"),
+) -> dict[str, dict]:
     """Export the point part of ``net`` in each form to ``out``; returns
     {name: {"image": image-part path, "points": point-part path}}."""
     out.mkdir(parents=True, exist_ok=True)
@@ -194,8 +196,14 @@ def export_variants(net: SDFNet, out: Path,
         _export(SDFImagePart(net, merge=True), (image,), merged_image, ["image"], ["global_term", *MAP_NAMES], None)
         merged = SDFImagePart(net, merge=True)(image)
         shipped_image = out / "sdf_image_shipped.onnx"
-        _export(SDFImagePart(net, merge=SHIPPED_MERGE), (image,), shipped_image, ["image"],
-                ["global_term", *MAP_NAMES], None)
+        _export(
+            SDFImagePart(net, merge=SHIPPED_MERGE),
+            (image,),
+            shipped_image,
+            ["image"],
+            ["global_term", *MAP_NAMES],
+            None,
+        )
         shipped = SDFImagePart(net, merge=SHIPPED_MERGE)(image)
         for name in names:
             p = out / f"sdf_points_{name}.onnx"
@@ -214,36 +222,67 @@ def export_variants(net: SDFNet, out: Path,
                 paths[name] = {"image": plain_image, "points": p}
                 continue
             if name == "shipped":
-                _export(SDFPointPart(net, merge=SHIPPED_MERGE), (points, K, RT, *shipped), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    SDFPointPart(net, merge=SHIPPED_MERGE),
+                    (points, K, RT, *shipped),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
                 paths[name] = {"image": shipped_image, "points": p}
             elif name in ("separate", "transposed"):
                 part = SDFPointPart(net) if name == "separate" else TransposedPointPart(net)
-                _export(part, (points, K, RT, *feats), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    part, (points, K, RT, *feats), p, ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn
+                )
                 paths[name] = {"image": fast_image, "points": p}
             elif name == "merged":
-                _export(SDFPointPart(net, merge=True), (points, K, RT, *merged), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    SDFPointPart(net, merge=True),
+                    (points, K, RT, *merged),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
                 paths[name] = {"image": merged_image, "points": p}
             elif name == "merged3":
                 raw3 = tuple(k for k in raw_map_indices(net) if k < 2)
                 m3_image = out / "sdf_image_merged3.onnx"
                 part3 = SDFImagePart(net, raw=raw3, merge=True)
                 _export(part3, (image,), m3_image, ["image"], ["global_term", *MAP_NAMES], None)
-                _export(SDFPointPart(net, raw=raw3, merge=True), (points, K, RT, *part3(image)), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    SDFPointPart(net, raw=raw3, merge=True),
+                    (points, K, RT, *part3(image)),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
                 paths[name] = {"image": m3_image, "points": p}
             elif name == "rawall":
                 raw_image = out / "sdf_image_rawall.onnx"
                 every = tuple(range(N_MAPS))
                 _export(SDFImagePart(net, raw=every), (image,), raw_image, ["image"], ["global_term", *MAP_NAMES], None)
-                _export(RawAllPointPart(net), (points, K, RT, *SDFImagePart(net, raw=every)(image)), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    RawAllPointPart(net),
+                    (points, K, RT, *SDFImagePart(net, raw=every)(image)),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
                 paths[name] = {"image": raw_image, "points": p}
             else:
-                _export(Fast2DPointPart(net), (points, K, RT, *projected), p,
-                        ["points", "K", "RT", "global_term", *MAP_NAMES], ["sdf"], dyn)
+                _export(
+                    Fast2DPointPart(net),
+                    (points, K, RT, *projected),
+                    p,
+                    ["points", "K", "RT", "global_term", *MAP_NAMES],
+                    ["sdf"],
+                    dyn,
+                )
                 paths[name] = {"image": projected_image, "points": p}
     (out / "variants.json").write_text(json.dumps({k: {a: str(b) for a, b in v.items()} for k, v in paths.items()}))
     return paths

@@ -47,13 +47,15 @@ def _version(value: bool):
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", "-V", callback=_version, is_eager=True,
-                                 help="Print the version and exit."),
+    version: bool = typer.Option(
+        False, "--version", "-V", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
 ):
     """Reconstruct a 3D mesh from a single image (DISN), offline on the CPU."""
 
 
 # --- helpers ---------------------------------------------------------------------------------
+
 
 def _stderr_console(quiet: bool):
     from rich.console import Console
@@ -65,8 +67,7 @@ def _one_line(message: str) -> str:
     """The message with control characters escaped (a file name may hold a newline)."""
     if not any(ord(c) < 32 or ord(c) == 127 for c in message):
         return message
-    return "".join(c.encode("unicode_escape").decode("ascii") if ord(c) < 32 or ord(c) == 127 else c
-                   for c in message)
+    return "".join(c.encode("unicode_escape").decode("ascii") if ord(c) < 32 or ord(c) == 127 else c for c in message)
 
 
 def _error_line(message: str) -> None:
@@ -215,8 +216,16 @@ def _worker_init(model_dir, threads, provider, precision, spin, options_dict):
     _WORKER["options"] = Options(**options_dict)
 
 
-def _process(job: Job, fmt: str, force: bool, save_input: Path | None, preview: Path | None,
-             model=None, options=None, progress_cb=None) -> dict:
+def _process(
+    job: Job,
+    fmt: str,
+    force: bool,
+    save_input: Path | None,
+    preview: Path | None,
+    model=None,
+    options=None,
+    progress_cb=None,
+) -> dict:
     """Reconstruct one job and write its mesh; returns the JSON record (raises DisnError)."""
     from disn_cli import mesh as mesh_mod
     from disn_cli import pipeline
@@ -261,12 +270,17 @@ def _process(job: Job, fmt: str, force: bool, save_input: Path | None, preview: 
         written = len(data)
     result.seconds["write"] = time.perf_counter() - t
     return {
-        "input": job.name, "output": str(job.output) if job.output else "-", "status": "done",
+        "input": job.name,
+        "output": str(job.output) if job.output else "-",
+        "status": "done",
         "seconds": round(time.perf_counter() - t0, 4),
         "stage_seconds": {k: round(v, 4) for k, v in result.seconds.items()},
-        "evaluations": result.evaluations, "dense_evaluations": result.dense_evaluations,
+        "evaluations": result.evaluations,
+        "dense_evaluations": result.dense_evaluations,
         "precision": model.precision,
-        "vertices": result.mesh.n_vertices, "faces": result.mesh.n_faces, "bytes": written,
+        "vertices": result.mesh.n_vertices,
+        "faces": result.mesh.n_faces,
+        "bytes": written,
         "camera": result.camera_json(),
     }
 
@@ -286,8 +300,13 @@ def _process_in_worker(job, fmt, force, save_input=None, preview=None):
         _WORKER["busy"] = True
         return _process(job, fmt, force, save_input, preview)
     except DisnError as exc:
-        return {"input": job.name, "output": str(job.output), "status": "failed",
-                "error": str(exc), "exit_code": exc.exit_code}
+        return {
+            "input": job.name,
+            "output": str(job.output),
+            "status": "failed",
+            "error": str(exc),
+            "exit_code": exc.exit_code,
+        }
     except Interrupted:  # stopped by the parent: leave instead of taking the next job
         os._exit(EXIT_SIGTERM)
     finally:
@@ -305,52 +324,73 @@ def _stop_workers(pool) -> None:
 
 # --- commands ----------------------------------------------------------------------------------
 
+
 @app.command()
 def reconstruct(
-    inputs: list[str] = typer.Argument(..., metavar="INPUT...",
-        help="Image files, folders (recursive), or - for stdin."),
-    output: str = typer.Option(..., "--output", "-o",
-        help="Mesh file (.obj .ply .glb .stl .off), a folder, or - for stdout."),
-    format: str | None = typer.Option(None, "--format", "-f",
-        help="Mesh format for folders and stdout: obj, ply, glb, stl, off."),
+    inputs: list[str] = typer.Argument(
+        ..., metavar="INPUT...", help="Image files, folders (recursive), or - for stdin."
+    ),
+    output: str = typer.Option(
+        ..., "--output", "-o", help="Mesh file (.obj .ply .glb .stl .off), a folder, or - for stdout."
+    ),
+    format: str | None = typer.Option(
+        None, "--format", "-f", help="Mesh format for folders and stdout: obj, ply, glb, stl, off."
+    ),
     force: bool = typer.Option(False, "--force", help="Overwrite existing outputs."),
-    skip_existing: bool = typer.Option(False, "--skip-existing",
-        help="In folder runs, skip inputs whose output exists."),
+    skip_existing: bool = typer.Option(
+        False, "--skip-existing", help="In folder runs, skip inputs whose output exists."
+    ),
     resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
     base_resolution: int | None = typer.Option(
-        None, help="Cells per axis of the coarsest octree level (default: 16; 8 to --resolution, 4 with "
-             "--octree-bound lipschitz)."),
+        None,
+        help="Cells per axis of the coarsest octree level (default: 16; 8 to --resolution, 4 with "
+        "--octree-bound lipschitz).",
+    ),
     batch_points: int = typer.Option(8192, help="Points per SDF network call (8192: fastest measured, least memory)."),
     level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
     dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree (for comparison)."),
-    octree_bound: str = typer.Option("local", "--octree-bound",
+    octree_bound: str = typer.Option(
+        "local",
+        "--octree-bound",
         help="Octree refinement: 'local' (slope measured per cell; fastest) or 'lipschitz' "
-             "(provably the dense mesh for fields with slope <= 1.5)."),
+        "(provably the dense mesh for fields with slope <= 1.5).",
+    ),
     mask: Path | None = typer.Option(None, help="Foreground mask image (white = object)."),
-    camera_file: Path | None = typer.Option(None, "--camera",
-        help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
+    camera_file: Path | None = typer.Option(
+        None, "--camera", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."
+    ),
     foreground_ratio: float = typer.Option(0.8, help="Object size in the model image (longer side / image side)."),
-    keep_framing: bool = typer.Option(False, "--keep-framing",
-        help="Do not re-crop the object (renders with known framing)."),
+    keep_framing: bool = typer.Option(
+        False, "--keep-framing", help="Do not re-crop the object (renders with known framing)."
+    ),
     color: bool = typer.Option(True, "--color/--no-color", help="Vertex colours projected from the image."),
-    min_part_ratio: float = typer.Option(0.0,
-        help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3)."),
+    min_part_ratio: float = typer.Option(
+        0.0, help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3)."
+    ),
     faces: int | None = typer.Option(None, help="Simplify to about this many faces."),
     scale: float = typer.Option(1.0, help="Scale the mesh (object units: unit sphere)."),
     save_input: Path | None = typer.Option(None, help="Save the model's input image (PNG; a folder in folder runs)."),
-    preview: Path | None = typer.Option(None,
-        help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."),
-    views: list[str] | None = typer.Option(None, "--views",
-        help="Multi-view: more images of the same object (needs a multi-view model)."),
+    preview: Path | None = typer.Option(
+        None, help="Save a picture of the mesh beside the input (PNG; a folder in folder runs)."
+    ),
+    views: list[str] | None = typer.Option(
+        None, "--views", help="Multi-view: more images of the same object (needs a multi-view model)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON line per input to stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
     threads: int = typer.Option(0, help="onnxruntime intra-op threads (0: all cores)."),
     provider: str = typer.Option("cpu", help="onnxruntime execution provider: cpu, cuda, coreml, dml."),
-    precision: str = typer.Option("fp32", help="SDF network precision: fp32 (the reference) or int8 (faster "
-                                  "octree, mesh within quantisation error; docs/PERFORMANCE.md)."),
-    spin: bool = typer.Option(True, "--spin/--no-spin",
+    precision: str = typer.Option(
+        "fp32",
+        help="SDF network precision: fp32 (the reference) or int8 (faster "
+        "octree, mesh within quantisation error; docs/PERFORMANCE.md).",
+    ),
+    spin: bool = typer.Option(
+        True,
+        "--spin/--no-spin",
         help="Idle onnxruntime threads busy-wait for the next call (fastest alone); --no-spin "
-             "when other programs compete for the cores."),
+        "when other programs compete for the cores.",
+    ),
     jobs: int = typer.Option(1, help="Folder runs: images processed in parallel (processes)."),
     model_dir: Path | None = typer.Option(None, "--model", help="Model folder (default: the shipped model)."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -362,23 +402,36 @@ def reconstruct(
         raise UsageError("--json prints to stdout, which -o - already uses for the mesh")
     if jobs < 1:
         raise UsageError(f"--jobs {jobs}: must be at least 1")
-    options = Options(resolution=resolution, base_resolution=base_resolution, batch_points=batch_points,
-                      level=level, dense=dense, octree_bound=octree_bound,
-                      foreground_ratio=None if keep_framing else foreground_ratio,
-                      mask_path=mask, camera_path=camera_file, color=color,
-                      min_component_ratio=min_part_ratio, faces=faces, scale=scale)
+    options = Options(
+        resolution=resolution,
+        base_resolution=base_resolution,
+        batch_points=batch_points,
+        level=level,
+        dense=dense,
+        octree_bound=octree_bound,
+        foreground_ratio=None if keep_framing else foreground_ratio,
+        mask_path=mask,
+        camera_path=camera_file,
+        color=color,
+        min_component_ratio=min_part_ratio,
+        faces=faces,
+        scale=scale,
+    )
     options.validate()
     for p, flag in ((mask, "--mask"), (camera_file, "--camera")):
         if p is not None and not p.is_file():
             raise InputError(f"{p}: {flag} file not found")
     jobs_list, fmt, folder_mode = _plan_jobs(inputs, output, format)
     if views:
-        raise UsageError("--views needs a multi-view model; the shipped model is single-view "
-                         "(train one with python -m models.train and export it, then pass --model)")
+        raise UsageError(
+            "--views needs a multi-view model; the shipped model is single-view "
+            "(train one with python -m models.train and export it, then pass --model)"
+        )
     if folder_mode and (mask is not None or camera_file is not None) and len(jobs_list) > 1:
         raise UsageError("--mask and --camera apply to one image; run them per image")
-    model = _load_model(model_dir, threads if jobs == 1 else max(1, (threads or os.cpu_count() or 1) // jobs), provider,
-                        precision, spin)
+    model = _load_model(
+        model_dir, threads if jobs == 1 else max(1, (threads or os.cpu_count() or 1) // jobs), provider, precision, spin
+    )
     console = _stderr_console(quiet)
     show_progress = console.is_terminal and not quiet
     _install_signal_handlers()
@@ -397,8 +450,15 @@ def reconstruct(
             exit_code = exc.exit_code
         failed.append((job, str(exc)))
         _error_line(str(exc))
-        emit({"input": job.name, "output": str(job.output) if job.output else "-",
-              "status": "failed", "error": str(exc), "exit_code": exc.exit_code})
+        emit(
+            {
+                "input": job.name,
+                "output": str(job.output) if job.output else "-",
+                "status": "failed",
+                "error": str(exc),
+                "exit_code": exc.exit_code,
+            }
+        )
 
     todo = []
     for job in jobs_list:
@@ -433,14 +493,24 @@ def reconstruct(
                     records.append(rec)
                 emit(rec)
 
-            pool = ProcessPoolExecutor(jobs, initializer=_worker_init,
-                                       initargs=(model_dir, model_threads(threads, jobs), provider, precision,
-                                                 spin, options.__dict__))
+            pool = ProcessPoolExecutor(
+                jobs,
+                initializer=_worker_init,
+                initargs=(model_dir, model_threads(threads, jobs), provider, precision, spin, options.__dict__),
+            )
             futures, consumed = [], 0
             try:
-                futures = [pool.submit(_process_in_worker, job, fmt, force,
-                                       side_path(save_input, job, "_input"),
-                                       side_path(preview, job, "_preview")) for job in todo]
+                futures = [
+                    pool.submit(
+                        _process_in_worker,
+                        job,
+                        fmt,
+                        force,
+                        side_path(save_input, job, "_input"),
+                        side_path(preview, job, "_preview"),
+                    )
+                    for job in todo
+                ]
                 for job, fut in zip(todo, futures):
                     take(job, fut.result())
                     consumed += 1
@@ -461,8 +531,14 @@ def reconstruct(
             if show_progress:
                 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-                progress = Progress(TextColumn("{task.fields[name]}"), TextColumn("{task.description}"),
-                                    BarColumn(), TimeElapsedColumn(), console=console, transient=True)
+                progress = Progress(
+                    TextColumn("{task.fields[name]}"),
+                    TextColumn("{task.description}"),
+                    BarColumn(),
+                    TimeElapsedColumn(),
+                    console=console,
+                    transient=True,
+                )
                 progress.start()
             try:
                 for i, job in enumerate(todo):
@@ -471,9 +547,16 @@ def reconstruct(
                     label = escape(f"[{i + 1}/{len(todo)}] {_one_line(Path(job.name).name)}")
                     task = progress.add_task("", name=label) if progress else None
                     try:
-                        rec = _process(job, fmt, force, side_path(save_input, job, "_input"),
-                                       side_path(preview, job, "_preview"), model, options,
-                                       _progress_cb(progress, task))
+                        rec = _process(
+                            job,
+                            fmt,
+                            force,
+                            side_path(save_input, job, "_input"),
+                            side_path(preview, job, "_preview"),
+                            model,
+                            options,
+                            _progress_cb(progress, task),
+                        )
                         records.append(rec)
                         emit(rec)
                     except DisnError as exc:
@@ -543,9 +626,18 @@ def camera_cmd(
     prepared = prepare(source, image_path, options, model.image_size_px)
     RT = model.estimate_camera(prepared.model_rgb)
     params = cam.look_at_params(RT, cv.VIEW_SCALE)
-    print(json.dumps({"input": image_path, "K": model.K.tolist(), "RT": RT.tolist(),
-                      "image_size_px": model.image_size_px, **params,
-                      "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT}))
+    print(
+        json.dumps(
+            {
+                "input": image_path,
+                "K": model.K.tolist(),
+                "RT": RT.tolist(),
+                "image_size_px": model.image_size_px,
+                **params,
+                "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT,
+            }
+        )
+    )
 
 
 @app.command()
@@ -637,14 +729,17 @@ def info(model_dir: Path | None = typer.Option(None, "--model")):
 
     model = Model(model_dir)
     data = {
-        "disn": __version__, "onnxruntime": ort.__version__,
+        "disn": __version__,
+        "onnxruntime": ort.__version__,
         "providers": ort.get_available_providers(),
         "model_dir": str(model_dir or DEFAULT_MODEL_DIR),
         "model_version": model.manifest.get("model_version"),
-        "variant": model.variant, "multiview": model.multiview,
+        "variant": model.variant,
+        "multiview": model.multiview,
         "training_steps": model.manifest.get("training_steps"),
         "pose_training_steps": model.manifest.get("pose_training_steps", model.manifest.get("training_steps")),
-        "image_size_px": model.image_size_px, "conventions_version": cv.CONVENTIONS_VERSION,
+        "image_size_px": model.image_size_px,
+        "conventions_version": cv.CONVENTIONS_VERSION,
         "precisions": available_precisions(model.manifest),
         "files": {k: {"bytes": v["bytes"], "sha256": v["sha256"][:16]} for k, v in model.manifest["files"].items()},
     }

@@ -228,13 +228,10 @@ def _header_size(data: bytes, name: str) -> tuple[int, int] | None:
 def _too_large(name: str, size: tuple[int, int] | None) -> InputError:
     limit = f"{MAX_PIXELS / 1e6:.0f} MP"
     if size is None:
-        return InputError(
-            f"{name}: image is larger than the {limit} limit; downscale it before use"
-        )
+        return InputError(f"{name}: image is larger than the {limit} limit; downscale it before use")
     w, h = size
     return InputError(
-        f"{name}: image is {w}x{h} px ({w * h / 1e6:.0f} MP), larger than the {limit} limit; "
-        "downscale it before use"
+        f"{name}: image is {w}x{h} px ({w * h / 1e6:.0f} MP), larger than the {limit} limit; downscale it before use"
     )
 
 
@@ -339,9 +336,7 @@ def _decode(im: Image.Image, name: str) -> tuple[np.ndarray, np.ndarray | None]:
         if im.mode != "RGB":
             im = im.convert("RGB")
     except (ValueError, OSError):
-        raise InputError(
-            f"{name}: unsupported pixel format {mode!r}; convert it to 8-bit RGB PNG or JPEG"
-        ) from None
+        raise InputError(f"{name}: unsupported pixel format {mode!r}; convert it to 8-bit RGB PNG or JPEG") from None
     return np.asarray(im, dtype=np.float32) / 255.0, None
 
 
@@ -388,8 +383,7 @@ def load_image(source: str | os.PathLike | bytes, name: str | None = None) -> Lo
                 raise _too_large(label, (w, h))
             if w < MIN_SIDE_PX or h < MIN_SIDE_PX:
                 raise InputError(
-                    f"{label}: image is {w}x{h} px, too small "
-                    f"(need at least {MIN_SIDE_PX} px on each side)"
+                    f"{label}: image is {w}x{h} px, too small (need at least {MIN_SIDE_PX} px on each side)"
                 )
             try:
                 im.seek(0)
@@ -428,8 +422,7 @@ def load_mask(path: str | os.PathLike, shape: tuple[int, int]) -> np.ndarray:
     if (mh, mw) != (h, w):
         if abs(mw / mh - w / h) > 0.01 * (w / h):
             raise InputError(
-                f"{m_img.name}: mask is {mw}x{mh} px but the image is {w}x{h} px; "
-                "give a mask of the same size"
+                f"{m_img.name}: mask is {mw}x{mh} px but the image is {w}x{h} px; give a mask of the same size"
             )
         m = np.asarray(
             Image.fromarray(m.astype(np.float32)).resize((w, h), Image.Resampling.BILINEAR),
@@ -437,9 +430,7 @@ def load_mask(path: str | os.PathLike, shape: tuple[int, int]) -> np.ndarray:
         )
     m = np.clip(m, 0.0, 1.0).astype(np.float32)
     if not (m > 0.5).any():
-        raise InputError(
-            f"{m_img.name}: the mask is empty (no pixel above 50 %); white marks the object"
-        )
+        raise InputError(f"{m_img.name}: the mask is empty (no pixel above 50 %); white marks the object")
     return m
 
 
@@ -521,12 +512,8 @@ def _estimate_mask(img: LoadedImage, threshold: float) -> np.ndarray:
     if holes.any():
         hl, hn = ndimage.label(holes)
         h_area = np.bincount(hl[holes], minlength=hn + 1)[1:]
-        h_med = np.asarray(
-            ndimage.median(dist[holes], hl[holes], np.arange(1, hn + 1)), dtype=np.float64
-        )
-        fill = (h_area < SMALL_HOLE_FRACTION * core.sum()) | (
-            h_med > HOLE_COLOUR_FRACTION * threshold
-        )
+        h_med = np.asarray(ndimage.median(dist[holes], hl[holes], np.arange(1, hn + 1)), dtype=np.float64)
+        fill = (h_area < SMALL_HOLE_FRACTION * core.sum()) | (h_med > HOLE_COLOUR_FRACTION * threshold)
         lut = np.zeros(hn + 1, bool)
         lut[1:] = fill
         core = core | lut[hl]
@@ -686,10 +673,7 @@ def prepare_model_input(
         mask = foreground_mask(img)
     m = np.clip(np.asarray(mask, dtype=np.float32), 0.0, 1.0)
     if m.shape != (h, w):
-        raise InputError(
-            f"{img.name}: the mask does not match the image ({w}x{h} px); "
-            "give a mask of the same size"
-        )
+        raise InputError(f"{img.name}: the mask does not match the image ({w}x{h} px); give a mask of the same size")
     if int(size) < 1:
         raise UsageError(f"the model image size must be positive, got {size}")
     size = int(size)

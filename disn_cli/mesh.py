@@ -49,9 +49,7 @@ class Mesh:
             if not np.issubdtype(colors.dtype, np.integer):
                 raise ValueError(f"vertex_colors must be uint8 RGBA, got {colors.dtype}")
             if colors.shape != (len(self.vertices), 4):
-                raise ValueError(
-                    f"vertex_colors must be (V, 4) = ({len(self.vertices)}, 4), got {colors.shape}"
-                )
+                raise ValueError(f"vertex_colors must be (V, 4) = ({len(self.vertices)}, 4), got {colors.shape}")
             self.vertex_colors = np.ascontiguousarray(colors, dtype=np.uint8)
 
     @property
@@ -115,10 +113,7 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
             low_value, high_value = float(values.min()), float(values.max())
     if not has_inside or not has_outside:
         where = "outside" if not has_inside else "inside"
-        raise MeshError(
-            f"no surface at level {level:g}: the predicted field is all {where}; "
-            "try another --level"
-        )
+        raise MeshError(f"no surface at level {level:g}: the predicted field is all {where}; try another --level")
 
     # Far value: much larger than any deviation from `level` in the grid, so a cap (between a
     # padding node and an inside node) sits within ~1e-4 cell of the boundary node.
@@ -134,11 +129,10 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     for axis in range(3):
         rows = np.flatnonzero(inside.any(axis=tuple(a for a in range(3) if a != axis)))
         if rows.size == 0:  # nothing inside after all (can only be float rounding of the level)
-            raise MeshError(f"no surface at level {level:g}: the predicted field is all outside; "
-                            "try another --level")
+            raise MeshError(f"no surface at level {level:g}: the predicted field is all outside; try another --level")
         lo[axis], hi[axis] = max(int(rows[0]) - 1, 0), min(int(rows[-1]) + 2, n)
     del inside
-    crop = grid[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+    crop = grid[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
     padded = np.full(tuple(int(x) + 2 for x in crop.shape), level + far, dtype=np.float32)
     padded[1:-1, 1:-1, 1:-1] = crop
     inner = padded[1:-1, 1:-1, 1:-1]
@@ -156,14 +150,12 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
         verts, faces, _, _ = marching_cubes(padded, level)
     except RuntimeError as exc:  # "No surface found at the given iso value."
         raise MeshError(
-            f"no surface at level {level:g}: the predicted field is all inside/outside; "
-            "try another --level"
+            f"no surface at level {level:g}: the predicted field is all inside/outside; try another --level"
         ) from exc
     del padded
     if len(faces) == 0:
         raise MeshError(
-            f"no surface at level {level:g}: the predicted field is all inside/outside; "
-            "try another --level"
+            f"no surface at level {level:g}: the predicted field is all inside/outside; try another --level"
         )
 
     # Padded crop index -> grid index (caps land a hair outside [0, n - 1]: clamp onto the cube).
@@ -379,15 +371,17 @@ def _group_table(suffix: str = "") -> np.ndarray:
     [g] all three digits (a group after the number's first non-zero one); [1000 + g] leading
     zeros dropped, 0 giving nothing (a leading group); [2000 + g] leading zeros dropped, 0
     giving "0" (the last group of a number with nothing before it)."""
-    return _word_table([f"{g:03d}" + suffix for g in range(1000)]
-                       + [(str(g) if g else "") for g in range(1000)]
-                       + [str(g) + suffix for g in range(1000)])
+    return _word_table(
+        [f"{g:03d}" + suffix for g in range(1000)]
+        + [(str(g) if g else "") for g in range(1000)]
+        + [str(g) + suffix for g in range(1000)]
+    )
 
 
 @functools.cache
 def _tail_table(digits: int, suffix: str = "") -> np.ndarray:
     """(1000,) words: the last ``digits`` (1 or 2) digits of g, zero-padded, then ``suffix``."""
-    return _word_table([f"{g:03d}"[3 - digits:] + suffix for g in range(1000)])
+    return _word_table([f"{g:03d}"[3 - digits :] + suffix for g in range(1000)])
 
 
 #: "-99." .. "99.": the sign, the whole part and the point of a fixed-point number in one word
@@ -399,7 +393,7 @@ _HEAD_TABLE = _word_table([f"{w}." for w in range(100)] + [f"-{w}." for w in ran
 def _color_table(suffix: str = "") -> np.ndarray:
     """(256, 2) words: " 0.xxxx" (the channel value / 255, 4 decimals) then ``suffix``."""
     texts = [f" {v / 255:.4f}{suffix}".ljust(8, "\0") for v in range(256)]
-    return _word_table([t[i: i + 4].rstrip("\0") for t in texts for i in (0, 4)]).reshape(256, 2)
+    return _word_table([t[i : i + 4].rstrip("\0") for t in texts for i in (0, 4)]).reshape(256, 2)
 
 
 def _digit_groups(q: np.ndarray, groups: int) -> list[np.ndarray]:
@@ -468,7 +462,7 @@ def _rows(rows: int, columns: list) -> bytes:
 
 
 def _text_words(text: str) -> list[np.uint32]:
-    return list(_word_table([text[i: i + 4] for i in range(0, len(text), 4)]))
+    return list(_word_table([text[i : i + 4] for i in range(0, len(text), 4)]))
 
 
 def _coordinate_decimals(vertices: np.ndarray) -> int:
@@ -543,13 +537,18 @@ def _write_ply(mesh: Mesh) -> bytes:
     vertex = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
     if colors:
         vertex += [("red", "u1"), ("green", "u1"), ("blue", "u1"), ("alpha", "u1")]
-    header = ["ply", "format binary_little_endian 1.0", "comment disn reconstruction (object frame, +Y up)",
-              f"element vertex {len(mesh.vertices)}", "property float x", "property float y",
-              "property float z"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment disn reconstruction (object frame, +Y up)",
+        f"element vertex {len(mesh.vertices)}",
+        "property float x",
+        "property float y",
+        "property float z",
+    ]
     if colors:
         header += [f"property uchar {c}" for c in ("red", "green", "blue", "alpha")]
-    header += [f"element face {len(mesh.faces)}", "property list uchar int vertex_indices",
-               "end_header"]
+    header += [f"element face {len(mesh.faces)}", "property list uchar int vertex_indices", "end_header"]
     v = np.empty(len(mesh.vertices), dtype=vertex)
     for k, axis in enumerate("xyz"):
         v[axis] = mesh.vertices[:, k]
@@ -661,9 +660,7 @@ def _output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
     return OutputError(f"{path}: {why}")
 
 
-def write_mesh_atomic(
-    mesh: Mesh, path: str | os.PathLike, fmt: str | None = None, force: bool = False
-) -> int:
+def write_mesh_atomic(mesh: Mesh, path: str | os.PathLike, fmt: str | None = None, force: bool = False) -> int:
     """Write the mesh to ``path`` atomically; returns the number of bytes written.
 
     The data goes to a hidden temporary file ``.<name>.<random>.tmp`` in the same directory,

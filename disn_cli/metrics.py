@@ -175,9 +175,7 @@ def _f_from_distances(d_pred: np.ndarray, d_gt: np.ndarray, threshold: float):
     return f, precision, recall
 
 
-def f_score(
-    points_pred: np.ndarray, points_gt: np.ndarray, threshold: float
-) -> tuple[float, float, float]:
+def f_score(points_pred: np.ndarray, points_gt: np.ndarray, threshold: float) -> tuple[float, float, float]:
     """(F, precision, recall) at a distance ``threshold`` in object units.
 
     points_pred: (N, 3), points_gt: (M, 3), same frame.  precision = fraction of predicted points
@@ -208,9 +206,7 @@ def f_scores(
     pred = _points(points_pred, "points_pred")
     gt = _points(points_gt, "points_gt")
     d_pred, d_gt = _nn_distances(pred, gt), _nn_distances(gt, pred)
-    return {
-        pct: _f_from_distances(d_pred, d_gt, pct / 100.0 * volume_side)[0] for pct in thresholds_pct
-    }
+    return {pct: _f_from_distances(d_pred, d_gt, pct / 100.0 * volume_side)[0] for pct in thresholds_pct}
 
 
 # --------------------------------------------------------------------------------------------

@@ -227,8 +227,7 @@ def refinement_margin(level_resolution: int, safety_factor: float = DEFAULT_SAFE
 class _Evaluator:
     """Calls ``sdf_fn`` in batches on nodes of the final grid given by linear level indices."""
 
-    def __init__(self, sdf_fn: SdfFn, resolution: int, batch_points: int,
-                 progress: ProgressFn | None, levels: int):
+    def __init__(self, sdf_fn: SdfFn, resolution: int, batch_points: int, progress: ProgressFn | None, levels: int):
         self.sdf_fn = sdf_fn
         self.axis = conventions.grid_axis(grid_nodes(resolution)).astype(np.float32)
         self.batch_points = int(batch_points)
@@ -236,15 +235,16 @@ class _Evaluator:
         self.levels = levels
         self.sdf_seconds = 0.0
 
-    def __call__(self, lin: np.ndarray | None, nodes: int, stride: int,
-                 level_index: int, report: bool = True, offset: int = 0) -> np.ndarray:
+    def __call__(
+        self, lin: np.ndarray | None, nodes: int, stride: int, level_index: int, report: bool = True, offset: int = 0
+    ) -> np.ndarray:
         """(M,) int64 linear indices into a (nodes,)*3 level grid -> (M,) float32 sdf values.
 
         ``lin=None`` means every node in order (M = nodes**3, no index array is built).
         Level node i is final node ``i * stride``.  Progress is reported as ``offset + done`` of
         ``offset + M`` (``report=False``: not at all).
         """
-        total = nodes ** 3 if lin is None else int(lin.size)
+        total = nodes**3 if lin is None else int(lin.size)
         out = np.empty(total, dtype=np.float32)
         progress = self.progress if report else None
         if total == 0 and progress is not None:
@@ -253,7 +253,7 @@ class _Evaluator:
             if lin is None:
                 chunk = np.arange(start, min(start + self.batch_points, total), dtype=np.int64)
             else:
-                chunk = lin[start:start + self.batch_points]
+                chunk = lin[start : start + self.batch_points]
             ix, rem = np.divmod(chunk, nodes * nodes)
             iy, iz = np.divmod(rem, nodes)
             pts = np.empty((chunk.size, 3), dtype=np.float32)
@@ -265,9 +265,8 @@ class _Evaluator:
             self.sdf_seconds += time.perf_counter() - t0
             values = np.asarray(values, dtype=np.float32).reshape(-1)
             if values.size != chunk.size:
-                raise ValueError(
-                    f"sdf_fn returned {values.size} values for {chunk.size} points")
-            out[start:start + chunk.size] = values
+                raise ValueError(f"sdf_fn returned {values.size} values for {chunk.size} points")
+            out[start : start + chunk.size] = values
             if progress is not None:
                 progress(level_index, self.levels, offset + start + chunk.size, offset + total)
         return out
@@ -436,12 +435,20 @@ def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
                 ci, cj, ck = i - a, j - b, k - c
                 ok = (ci >= 0) & (ci < cells) & (cj >= 0) & (cj < cells) & (ck >= 0) & (ck < cells)
                 out.append((ci[ok] * cells + cj[ok]) * cells + ck[ok])
-    return _sorted_unique(np.concatenate(out), cells ** 3)
+    return _sorted_unique(np.concatenate(out), cells**3)
 
 
-def _close_surface(flat: np.ndarray, exact: np.ndarray, nodes: int, stride: int, level_index: int,
-                   evaluator: _Evaluator, level32: np.float32, seeds: np.ndarray,
-                   offset: int) -> tuple[int, np.ndarray, np.ndarray]:
+def _close_surface(
+    flat: np.ndarray,
+    exact: np.ndarray,
+    nodes: int,
+    stride: int,
+    level_index: int,
+    evaluator: _Evaluator,
+    level32: np.float32,
+    seeds: np.ndarray,
+    offset: int,
+) -> tuple[int, np.ndarray, np.ndarray]:
     """Follow the surface out of the evaluated region: every cell next to a seed node whose
     corners change sign while some corner is not exact gets its corners evaluated, and the
     corners that then flip sign seed the next round, until no such cell is left.
@@ -516,11 +523,19 @@ def _diagonals_cover(g: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
     return covered
 
 
-def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int, level_index: int,
-                  evaluator: _Evaluator, level32: np.float32, margin: np.ndarray | float,
-                  want_candidates: bool, exact: np.ndarray | None = None,
-                  corner_margin: np.ndarray | float | None = None,
-                  ) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
+def _refine_level(
+    grid: np.ndarray,
+    refined: np.ndarray,
+    cells: int,
+    stride: int,
+    level_index: int,
+    evaluator: _Evaluator,
+    level32: np.float32,
+    margin: np.ndarray | float,
+    want_candidates: bool,
+    exact: np.ndarray | None = None,
+    corner_margin: np.ndarray | float | None = None,
+) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
     """One finer level with child certification.
 
     grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells; exact:
@@ -550,20 +565,20 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     # step 2: child (a, b, c) of a refined cell has its lowest node at base + low[a, b, c] and the
     # exact corners centre and base + 2 low[a, b, c] at the two ends of a diagonal
     low = _offsets(nodes, (0, 1))
-    need = np.zeros(nodes ** 3, dtype=bool)
+    need = np.zeros(nodes**3, dtype=bool)
     uncertain_parts = []
     fixed_parts = []  # interpolated nodes given the sign of a certified child
     n_certified = 0
     for start in range(0, refined.size, _CELL_CHUNK):
-        base = _corner_lin(refined[start:start + _CELL_CHUNK], coarse_cells, 2)
-        margin = margins[start:start + _CELL_CHUNK, None]
+        base = _corner_lin(refined[start : start + _CELL_CHUNK], coarse_cells, 2)
+        margin = margins[start : start + _CELL_CHUNK, None]
         g_centre = flat[base + ((nodes + 1) * nodes + 1)] - level32
         g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
         # both exact corners on one side, and the cube covered by the two balls the slope bound
         # clears around them (margin = L sqrt(5)/2 h, so margin / (sqrt(5)/2) = L h)
         covered = _two_balls_cover(g_centre[:, None], g_corner, margin * np.float32(1.0 / _TWO_CORNER_RADIUS))
         if corner_margin is not None:
-            cm = corner_margins[start:start + _CELL_CHUNK, None]
+            cm = corner_margins[start : start + _CELL_CHUNK, None]
             covered |= (np.abs(g_centre[:, None]) > cm) & (np.abs(g_corner) > cm)
         outside = covered & (g_centre[:, None] > 0) & (g_corner > 0)
         inside = covered & (g_centre[:, None] < 0) & (g_corner < 0)
@@ -592,7 +607,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         unc = ~certified
         need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
         if want_candidates:
-            first = _children(refined[start:start + _CELL_CHUNK], coarse_cells).reshape(-1, 8)
+            first = _children(refined[start : start + _CELL_CHUNK], coarse_cells).reshape(-1, 8)
             uncertain_parts.append(first[unc])
     # exact already: the coarse nodes (even, even, even) and the centres (odd, odd, odd) - every
     # child has exactly one of each as a corner
@@ -603,8 +618,11 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
     del need, cube
     before = flat[lin] - level32
     flat[lin] = evaluator(lin, nodes, stride, level_index, offset=n_centres)
-    candidates = np.concatenate(uncertain_parts) if want_candidates and uncertain_parts else (
-        np.empty(0, dtype=np.int64) if want_candidates else None)
+    candidates = (
+        np.concatenate(uncertain_parts)
+        if want_candidates and uncertain_parts
+        else (np.empty(0, dtype=np.int64) if want_candidates else None)
+    )
     n_evaluated = n_centres + int(lin.size)
     if exact is not None:
         exact[centre] = True
@@ -613,11 +631,17 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
         # nodes whose sign the certification set: two certified children of opposite signs
         # (the field steeper than the bound) can share one, which then has the wrong sign for
         # one of them, so its cells may change sign with no node ever flipping
-        flipped = np.concatenate([centre[(before_centre < 0) != (flat[centre] < level32)],
-                                  lin[(before < 0) != (flat[lin] < level32)], *fixed_parts])
+        flipped = np.concatenate(
+            [
+                centre[(before_centre < 0) != (flat[centre] < level32)],
+                lin[(before < 0) != (flat[lin] < level32)],
+                *fixed_parts,
+            ]
+        )
         del before, before_centre, fixed_parts
-        n_closed, closed_cells, flips = _close_surface(flat, exact, nodes, stride, level_index, evaluator,
-                                                       level32, flipped, n_evaluated)
+        n_closed, closed_cells, flips = _close_surface(
+            flat, exact, nodes, stride, level_index, evaluator, level32, flipped, n_evaluated
+        )
         n_evaluated += n_closed
         if want_candidates and closed_cells.size:
             # disjoint from the uncertain children (whose corners were all exact already) and
@@ -634,7 +658,7 @@ def _refine_level(grid: np.ndarray, refined: np.ndarray, cells: int, stride: int
             corners = _corner_lin(around, cells, 1)[:, None] + low[None, :]
             inside_now = flat[corners] < level32
             around = around[_any8(inside_now) & ~_all8(inside_now)]
-            listed = np.zeros(cells ** 3, dtype=bool)
+            listed = np.zeros(cells**3, dtype=bool)
             listed[candidates] = True
             missed = around[~listed[around]]
             if missed.size:
@@ -693,8 +717,10 @@ def evaluate_grid(
         raise ValueError("prune=False (the plain octree) needs bound='lipschitz'")
     _check_args(resolution, batch_points)
     if local and int(base_resolution) < min(MIN_LOCAL_BASE_RESOLUTION, int(resolution)):
-        raise ValueError(f"bound='local' needs base_resolution >= {MIN_LOCAL_BASE_RESOLUTION} "
-                         f"(or the resolution itself), got {base_resolution}")
+        raise ValueError(
+            f"bound='local' needs base_resolution >= {MIN_LOCAL_BASE_RESOLUTION} "
+            f"(or the resolution itself), got {base_resolution}"
+        )
     if not (safety_factor > 0 and finest_safety_factor > 0):
         raise ValueError(f"safety factors must be > 0, got {safety_factor}, {finest_safety_factor}")
     levels = level_resolutions(resolution, base_resolution)
@@ -715,26 +741,36 @@ def evaluate_grid(
         if li == 0:
             grid = evaluator(None, nodes, stride, li).reshape(nodes, nodes, nodes)
             exact = np.ones((nodes,) * 3, dtype=bool) if prune else None
-            evaluated = nodes ** 3
-            n_candidates = cells ** 3
+            evaluated = nodes**3
+            n_candidates = cells**3
             candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
         elif prune:
             finest = li + 1 == len(levels)
             factor = max(finest_safety_factor, min(safety_factor, FINEST_COVER_FACTOR)) if finest else safety_factor
             margin = certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope
             grid, evaluated, candidates, n_certified, exact = _refine_level(
-                grid, refined, cells, stride, li, evaluator, level32, margin,
-                want_candidates=not finest, exact=exact,
-                corner_margin=(certification_margin(cells, finest_safety_factor) * (1.0 + 1e-6)
-                               * refined_slope) if finest else None)
+                grid,
+                refined,
+                cells,
+                stride,
+                li,
+                evaluator,
+                level32,
+                margin,
+                want_candidates=not finest,
+                exact=exact,
+                corner_margin=(certification_margin(cells, finest_safety_factor) * (1.0 + 1e-6) * refined_slope)
+                if finest
+                else None,
+            )
             exact = exact.reshape((nodes,) * 3)
             n_candidates = 8 * int(refined.size)
         else:
             # Nodes of the children of refined cells, less the coarse nodes (exact, reused).
-            need = np.zeros(nodes ** 3, dtype=bool)
+            need = np.zeros(nodes**3, dtype=bool)
             new_nodes = _offsets(nodes, (0, 1, 2), skip_all_even=True)
             for start in range(0, refined.size, _CELL_CHUNK):
-                first = _corner_lin(refined[start:start + _CELL_CHUNK], cells // 2, 2)
+                first = _corner_lin(refined[start : start + _CELL_CHUNK], cells // 2, 2)
                 need[(first[:, None] + new_nodes[None, :]).reshape(-1)] = True
             lin = np.flatnonzero(need)
             del need
@@ -758,7 +794,7 @@ def evaluate_grid(
             corner_off = _offsets(nodes, (0, 1))
             keep = np.empty(candidates.size, dtype=bool)
             for start in range(0, candidates.size, _CELL_CHUNK):  # bounded temporaries
-                part = candidates[start:start + _CELL_CHUNK]
+                part = candidates[start : start + _CELL_CHUNK]
                 corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
                 m = margin if slope is None else margin * slope[part]
                 m = np.reshape(m, (-1, 1))
@@ -770,21 +806,23 @@ def evaluate_grid(
                 # L sqrt(3)/2 h here; unequal corners: 3 % fewer evaluations on the table)
                 one_sign = _all8(g > 0) | _all8(g < 0)
                 refine &= ~(one_sign & _diagonals_cover(g, m[:, 0] * np.float32(1.0 / _HALF_DIAGONAL)))
-                keep[start:start + part.size] = refine
+                keep[start : start + part.size] = refine
             refined = candidates[keep]
             refined_slope = 1.0 if slope is None else slope[refined]
 
         stats.evaluated_points += evaluated
-        stats.per_level.append({
-            "level_resolution": cells,
-            "nodes": nodes,
-            "evaluated": evaluated,
-            "candidate_cells": n_candidates,
-            "certified_cells": n_certified,
-            "refined_cells": int(refined.size),
-            "seconds": time.perf_counter() - t0,
-            "sdf_seconds": evaluator.sdf_seconds - sdf0,
-        })
+        stats.per_level.append(
+            {
+                "level_resolution": cells,
+                "nodes": nodes,
+                "evaluated": evaluated,
+                "candidate_cells": n_candidates,
+                "certified_cells": n_certified,
+                "refined_cells": int(refined.size),
+                "seconds": time.perf_counter() - t0,
+                "sdf_seconds": evaluator.sdf_seconds - sdf0,
+            }
+        )
     return grid, stats
 
 
@@ -805,14 +843,16 @@ def evaluate_dense(
     nodes = grid_nodes(resolution)
     evaluator = _Evaluator(sdf_fn, resolution, batch_points, progress, 1)
     grid = evaluator(None, nodes, 1, 0).reshape(nodes, nodes, nodes)
-    stats = OctreeStats(evaluated_points=nodes ** 3, dense_points=nodes ** 3)
-    stats.per_level.append({
-        "level_resolution": int(resolution),
-        "nodes": nodes,
-        "evaluated": nodes ** 3,
-        "candidate_cells": int(resolution) ** 3,
-        "refined_cells": 0,
-        "seconds": time.perf_counter() - t0,
-        "sdf_seconds": evaluator.sdf_seconds,
-    })
+    stats = OctreeStats(evaluated_points=nodes**3, dense_points=nodes**3)
+    stats.per_level.append(
+        {
+            "level_resolution": int(resolution),
+            "nodes": nodes,
+            "evaluated": nodes**3,
+            "candidate_cells": int(resolution) ** 3,
+            "refined_cells": 0,
+            "seconds": time.perf_counter() - t0,
+            "sdf_seconds": evaluator.sdf_seconds,
+        }
+    )
     return grid, stats

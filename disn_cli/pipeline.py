@@ -53,8 +53,10 @@ class Options:
             raise UsageError(f"--octree-bound {self.octree_bound!r}: choose 'local' or 'lipschitz'")
         lowest = octree.MIN_LOCAL_BASE_RESOLUTION if self.octree_bound == "local" and not self.dense else 4
         if self.base_resolution < lowest or self.base_resolution > self.resolution:
-            raise UsageError(f"--base-resolution {self.base_resolution}: must be between {lowest} and "
-                             f"--resolution with --octree-bound {self.octree_bound}")
+            raise UsageError(
+                f"--base-resolution {self.base_resolution}: must be between {lowest} and "
+                f"--resolution with --octree-bound {self.octree_bound}"
+            )
         if self.batch_points < 256:
             raise UsageError(f"--batch-points {self.batch_points}: must be at least 256")
         if self.foreground_ratio is not None and not 0.1 <= self.foreground_ratio <= 1.0:
@@ -93,10 +95,15 @@ class Result:
 
     def camera_json(self) -> dict:
         params = camera.look_at_params(self.RT, cv.VIEW_SCALE)
-        return {"K": self.K.tolist(), "RT": self.RT.tolist(), "source": self.camera_source,
-                "azimuth_deg": params["azimuth_deg"], "elevation_deg": params["elevation_deg"],
-                "distance_ratio": params["distance_ratio"],
-                "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT}
+        return {
+            "K": self.K.tolist(),
+            "RT": self.RT.tolist(),
+            "source": self.camera_source,
+            "azimuth_deg": params["azimuth_deg"],
+            "elevation_deg": params["elevation_deg"],
+            "distance_ratio": params["distance_ratio"],
+            "distance": params["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT,
+        }
 
 
 def prepare(source, name: str, options: Options, size_px: int, seconds: dict | None = None) -> Prepared:
@@ -143,20 +150,31 @@ def read_camera_file(path: Path, framing: image.Framing, size_px: int) -> tuple[
             # move it to this image's centre
             K[0, 2], K[1, 2] = w / 2.0, h / 2.0
     except (ValueError, KeyError, TypeError):
-        raise InputError(f"{path}: not a camera file (expected JSON with K 3x3 and RT 3x4, "
-                         "or a 3D-R2N2 row 'azimuth elevation inplane ratio')") from None
+        raise InputError(
+            f"{path}: not a camera file (expected JSON with K 3x3 and RT 3x4, "
+            "or a 3D-R2N2 row 'azimuth elevation inplane ratio')"
+        ) from None
     if not (np.isfinite(K).all() and np.isfinite(RT).all()):
         raise InputError(f"{path}: camera has non-finite values")
     # original pixel = model pixel * scale + offset  =>  model = (original - offset) / scale
-    to_model = np.array([[1 / framing.scale, 0, -framing.offset_px[0] / framing.scale],
-                         [0, 1 / framing.scale, -framing.offset_px[1] / framing.scale],
-                         [0, 0, 1]])
+    to_model = np.array(
+        [
+            [1 / framing.scale, 0, -framing.offset_px[0] / framing.scale],
+            [0, 1 / framing.scale, -framing.offset_px[1] / framing.scale],
+            [0, 0, 1],
+        ]
+    )
     return to_model @ K, RT
 
 
-def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
-                         progress=None, features: ImageFeatures | None = None,
-                         RT: np.ndarray | None = None) -> Result:
+def reconstruct_prepared(
+    model: Model,
+    prepared: Prepared,
+    options: Options,
+    progress=None,
+    features: ImageFeatures | None = None,
+    RT: np.ndarray | None = None,
+) -> Result:
     """Camera, features, octree SDF grid and mesh for a prepared input."""
     seconds = {}
     t = time.perf_counter()
@@ -181,9 +199,15 @@ def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
         grid, stats = octree.evaluate_dense(sdf_fn, options.resolution, options.batch_points)
     else:
         grid, stats = octree.evaluate_grid(
-            sdf_fn, options.resolution, options.base_resolution, options.batch_points,
-            level=options.level, safety_factor=options.safety_factor, progress=progress,
-            bound=options.octree_bound)
+            sdf_fn,
+            options.resolution,
+            options.base_resolution,
+            options.batch_points,
+            level=options.level,
+            safety_factor=options.safety_factor,
+            progress=progress,
+            bound=options.octree_bound,
+        )
     seconds["octree"] = time.perf_counter() - t
     # the octree's levels, parts of "octree" (coarse to fine, keyed by cells per axis)
     for lv in stats.per_level:
@@ -203,8 +227,7 @@ def reconstruct_prepared(model: Model, prepared: Prepared, options: Options,
     if options.scale != 1.0:
         surface = mesh.scaled(surface, options.scale)
     seconds["colors"] = time.perf_counter() - t
-    return Result(prepared.name, surface, K, RT, source, stats.evaluated_points,
-                  stats.dense_points, seconds, prepared)
+    return Result(prepared.name, surface, K, RT, source, stats.evaluated_points, stats.dense_points, seconds, prepared)
 
 
 def reconstruct(model: Model, source, name: str, options: Options, progress=None) -> Result:

@@ -14,9 +14,16 @@ from disn_cli import conventions as cv
 PANEL_PX = 256
 
 
-def render_mesh(vertices: np.ndarray, faces: np.ndarray, K: np.ndarray, RT: np.ndarray,
-                size_px: int, colors: np.ndarray | None = None, samples: int = 250_000,
-                seed: int = 0) -> np.ndarray:
+def render_mesh(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    K: np.ndarray,
+    RT: np.ndarray,
+    size_px: int,
+    colors: np.ndarray | None = None,
+    samples: int = 250_000,
+    seed: int = 0,
+) -> np.ndarray:
     """(size, size, 3) uint8 picture of a mesh through (K, RT) on white.
 
     vertices (V, 3) object frame, faces (F, 3); colors (V, 3|4) uint8 or None (grey).
@@ -75,8 +82,9 @@ def write_preview(result, path) -> None:
     panels.append(Image.fromarray(render_mesh(verts, m.faces, K, result.RT, size, m.vertex_colors)))
     params = camera.look_at_params(result.RT, cv.VIEW_SCALE)
     for d_az in (90.0, 200.0):
-        K2, RT2 = camera.from_r2n2(params["azimuth_deg"] + d_az, 25.0, 0.0, 0.9, image_size=size,
-                                   object_scale=cv.VIEW_SCALE)
+        K2, RT2 = camera.from_r2n2(
+            params["azimuth_deg"] + d_az, 25.0, 0.0, 0.9, image_size=size, object_scale=cv.VIEW_SCALE
+        )
         panels.append(Image.fromarray(render_mesh(verts, m.faces, K2, RT2, size, m.vertex_colors)))
     sheet = Image.new("RGB", (size * len(panels), size + 18), "white")
     draw = ImageDraw.Draw(sheet)

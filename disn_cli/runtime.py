@@ -74,8 +74,9 @@ def read_manifest(directory: Path) -> dict:
             raise ModelError(f"{path}: manifest does not list {name}; re-export the model")
     for name in files:
         if not isinstance(name, str) or Path(name).name != name or name.startswith("."):
-            raise ModelError(f"{path}: manifest lists {name!r}, not a file name in the model directory; "
-                             "re-export the model")
+            raise ModelError(
+                f"{path}: manifest lists {name!r}, not a file name in the model directory; re-export the model"
+            )
         f = directory / name
         if not f.is_file():
             raise ModelError(f"{f}: model file missing; reinstall disn or re-export the model")
@@ -83,8 +84,10 @@ def read_manifest(directory: Path) -> dict:
         if not isinstance(entry, dict) or not isinstance(entry.get("sha256"), str) or "bytes" not in entry:
             raise ModelError(f"{path}: manifest entry for {name} lacks sha256/bytes; re-export the model")
         if f.stat().st_size != entry["bytes"] or sha256_file(f) != entry["sha256"]:
-            raise ModelError(f"{f}: checksum does not match the manifest (corrupt or altered file); "
-                             "reinstall disn or re-export the model")
+            raise ModelError(
+                f"{f}: checksum does not match the manifest (corrupt or altered file); "
+                "reinstall disn or re-export the model"
+            )
     return manifest
 
 
@@ -95,10 +98,12 @@ def session_options(threads: int = 0, spinning: bool = True, optimization: str =
     "disabled" | "basic" | "extended" | "all"."""
     import onnxruntime as ort
 
-    levels = {"disabled": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
-              "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
-              "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
-              "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL}
+    levels = {
+        "disabled": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
+        "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
+        "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
+        "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL,
+    }
     options = ort.SessionOptions()
     options.graph_optimization_level = levels[optimization]
     if threads:
@@ -134,8 +139,14 @@ class ImageFeatures:
 class Model:
     """The three ONNX sessions of a model directory, created once and reused."""
 
-    def __init__(self, directory: Path | None = None, threads: int = 0, provider: str = "cpu",
-                 spinning: bool = True, precision: str = "fp32"):
+    def __init__(
+        self,
+        directory: Path | None = None,
+        threads: int = 0,
+        provider: str = "cpu",
+        spinning: bool = True,
+        precision: str = "fp32",
+    ):
         """``threads``: intra-op threads (0: onnxruntime's default, the physical cores).
         ``spinning``: let idle intra-op threads busy-wait for the next operator (onnxruntime's
         default): reconstructions at 256^3 ran 0.98-1.05x end to end with it on a quiet machine
@@ -155,14 +166,18 @@ class Model:
         #: role -> the file its session was created from
         self.files = {"pose": "pose.onnx", "sdf_image": "sdf_image.onnx", "sdf_points": POINT_FILES[precision]}
         if precision not in available_precisions(self.manifest):
-            raise UsageError(f"--precision {precision}: {self.directory} has no {precision} point part "
-                             f"({self.files['sdf_points']}); re-export the model with python -m export.onnx_export")
+            raise UsageError(
+                f"--precision {precision}: {self.directory} has no {precision} point part "
+                f"({self.files['sdf_points']}); re-export the model with python -m export.onnx_export"
+            )
         name = PROVIDERS.get(provider.lower())
         if name is None:
             raise UsageError(f"--provider {provider!r}: unknown; choose from {', '.join(PROVIDERS)}")
         if name not in ort.get_available_providers():
-            raise UsageError(f"--provider {provider}: not available in this onnxruntime "
-                             f"(available: {', '.join(ort.get_available_providers())})")
+            raise UsageError(
+                f"--provider {provider}: not available in this onnxruntime "
+                f"(available: {', '.join(ort.get_available_providers())})"
+            )
         providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
         self.spinning = bool(spinning)
         options = session_options(threads, spinning)
@@ -172,13 +187,16 @@ class Model:
             try:
                 self.sessions[role] = ort.InferenceSession(str(self.directory / file), options, providers=providers)
             except Exception as exc:  # onnxruntime raises its own exception types
-                raise ModelError(f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); "
-                                 "re-export the model") from None
+                raise ModelError(
+                    f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); re-export the model"
+                ) from None
         for role, session in self.sessions.items():
             version = session.get_modelmeta().custom_metadata_map.get("conventions_version")
             if version != cv.CONVENTIONS_VERSION:
-                raise ModelError(f"{self.directory / self.files[role]}: conventions metadata {version!r} != "
-                                 f"{cv.CONVENTIONS_VERSION!r}; re-export it with this disn")
+                raise ModelError(
+                    f"{self.directory / self.files[role]}: conventions metadata {version!r} != "
+                    f"{cv.CONVENTIONS_VERSION!r}; re-export it with this disn"
+                )
         meta = self.sessions["sdf_points"].get_modelmeta().custom_metadata_map
         self.metadata = meta
         try:
@@ -187,18 +205,24 @@ class Model:
             if not np.isfinite(self.K).all() or self.image_size_px < 16:
                 raise ValueError
         except (KeyError, ValueError, TypeError):
-            raise ModelError(f"{self.directory / self.files['sdf_points']}: missing or invalid intrinsics / "
-                             "image_size_px metadata; re-export the model") from None
+            raise ModelError(
+                f"{self.directory / self.files['sdf_points']}: missing or invalid intrinsics / "
+                "image_size_px metadata; re-export the model"
+            ) from None
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
-        expected = {"pose": ({"image"}, {"image"}), "sdf_image": ({"image"}, {"image"}),
-                    "sdf_points": ({"points"}, {"points", "K", "RT", "global_term",
-                                                *(f"map{i}" for i in range(5))})}
+        expected = {
+            "pose": ({"image"}, {"image"}),
+            "sdf_image": ({"image"}, {"image"}),
+            "sdf_points": ({"points"}, {"points", "K", "RT", "global_term", *(f"map{i}" for i in range(5))}),
+        }
         for role, (required, allowed) in expected.items():
             names = {i.name for i in self.sessions[role].get_inputs()}
             if not required <= names <= allowed:
-                raise ModelError(f"{self.directory / self.files[role]}: unexpected inputs {sorted(names)}; "
-                                 "not a disn model (re-export it)")
+                raise ModelError(
+                    f"{self.directory / self.files[role]}: unexpected inputs {sorted(names)}; "
+                    "not a disn model (re-export it)"
+                )
         self._point_inputs = [i.name for i in self.sessions["sdf_points"].get_inputs()]
 
     @staticmethod
@@ -218,9 +242,12 @@ class Model:
     def _point_feeds(self, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> dict[str, np.ndarray]:
         """The per-image inputs of the point part by name (an exporter may prune unused ones,
         e.g. the maps of the 'global' variant)."""
-        named = {"K": np.asarray(K, dtype=np.float32)[None], "RT": np.asarray(RT, dtype=np.float32)[None],
-                 "global_term": features.arrays[0],
-                 **{f"map{i}": a for i, a in enumerate(features.arrays[1:])}}
+        named = {
+            "K": np.asarray(K, dtype=np.float32)[None],
+            "RT": np.asarray(RT, dtype=np.float32)[None],
+            "global_term": features.arrays[0],
+            **{f"map{i}": a for i, a in enumerate(features.arrays[1:])},
+        }
         return {n: np.ascontiguousarray(named[n], dtype=np.float32) for n in self._point_inputs if n != "points"}
 
     def sdf(self, points: np.ndarray, K: np.ndarray, RT: np.ndarray, features: ImageFeatures) -> np.ndarray:

@@ -100,10 +100,17 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
     out.mkdir(parents=True, exist_ok=True)
     S = image_size_px
     _, RT = camera.from_r2n2(**CAMERA, image_size=S, object_scale=cv.VIEW_SCALE)
-    meta = {"conventions_version": cv.CONVENTIONS_VERSION, "image_size_px": S,
-            "intrinsics": json.dumps(cv.intrinsics(S).tolist()), "view_scale": cv.VIEW_SCALE,
-            "iso_offset": 0.0, "model_version": f"analytic-{shape}", "variant": "analytic",
-            "config_hash": shape, "multiview": "false"}
+    meta = {
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "image_size_px": S,
+        "intrinsics": json.dumps(cv.intrinsics(S).tolist()),
+        "view_scale": cv.VIEW_SCALE,
+        "iso_offset": 0.0,
+        "model_version": f"analytic-{shape}",
+        "variant": "analytic",
+        "config_hash": shape,
+        "multiview": "false",
+    }
     image = helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, S, S])
 
     # pose: RT = constant + 0 * mean(image) (keeps the input used)
@@ -114,41 +121,67 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
         _const("rt", RT[None].astype(np.float32)),
         helper.make_node("Add", ["rt", "z"], ["RT"]),
     ]
-    _save(helper.make_graph(pose_nodes, "pose", [image],
-                            [helper.make_tensor_value_info("RT", TensorProto.FLOAT, [1, 3, 4])]),
-          out / "pose.onnx", {**meta, "role": "pose"})
+    _save(
+        helper.make_graph(
+            pose_nodes, "pose", [image], [helper.make_tensor_value_info("RT", TensorProto.FLOAT, [1, 3, 4])]
+        ),
+        out / "pose.onnx",
+        {**meta, "role": "pose"},
+    )
 
     # image part: zero features of the right rank
     map_names = [f"map{i}" for i in range(5)]
-    img_nodes = [helper.make_node("ReduceMean", ["image"], ["m"], keepdims=0), _const("zero", 0.0),
-                 helper.make_node("Mul", ["m", "zero"], ["z"]),
-                 _const("g0", np.zeros((1, 1, HIDDEN))),
-                 helper.make_node("Add", ["g0", "z"], ["global_term"])]
+    img_nodes = [
+        helper.make_node("ReduceMean", ["image"], ["m"], keepdims=0),
+        _const("zero", 0.0),
+        helper.make_node("Mul", ["m", "zero"], ["z"]),
+        _const("g0", np.zeros((1, 1, HIDDEN))),
+        helper.make_node("Add", ["g0", "z"], ["global_term"]),
+    ]
     outputs = [helper.make_tensor_value_info("global_term", TensorProto.FLOAT, [1, 1, HIDDEN])]
     for i, name in enumerate(map_names):
         side = max(1, S >> i)
-        img_nodes += [_const(f"c{i}", np.zeros((1, HIDDEN, side, side))),
-                      helper.make_node("Add", [f"c{i}", "z"], [name])]
+        img_nodes += [
+            _const(f"c{i}", np.zeros((1, HIDDEN, side, side))),
+            helper.make_node("Add", [f"c{i}", "z"], [name]),
+        ]
         outputs.append(helper.make_tensor_value_info(name, TensorProto.FLOAT, [1, HIDDEN, side, side]))
-    _save(helper.make_graph(img_nodes, "sdf_image", [image], outputs), out / "sdf_image.onnx",
-          {**meta, "role": "sdf_image"})
+    _save(
+        helper.make_graph(img_nodes, "sdf_image", [image], outputs),
+        out / "sdf_image.onnx",
+        {**meta, "role": "sdf_image"},
+    )
 
     # point part: the analytic SDF of 'points'; camera and features accepted and unused
-    inputs = [helper.make_tensor_value_info("points", TensorProto.FLOAT, ["n", 3]),
-              helper.make_tensor_value_info("K", TensorProto.FLOAT, [1, 3, 3]),
-              helper.make_tensor_value_info("RT", TensorProto.FLOAT, [1, 3, 4]),
-              helper.make_tensor_value_info("global_term", TensorProto.FLOAT, [1, 1, HIDDEN])]
-    inputs += [helper.make_tensor_value_info(n, TensorProto.FLOAT, [1, HIDDEN, max(1, S >> i), max(1, S >> i)])
-               for i, n in enumerate(map_names)]
+    inputs = [
+        helper.make_tensor_value_info("points", TensorProto.FLOAT, ["n", 3]),
+        helper.make_tensor_value_info("K", TensorProto.FLOAT, [1, 3, 3]),
+        helper.make_tensor_value_info("RT", TensorProto.FLOAT, [1, 3, 4]),
+        helper.make_tensor_value_info("global_term", TensorProto.FLOAT, [1, 1, HIDDEN]),
+    ]
+    inputs += [
+        helper.make_tensor_value_info(n, TensorProto.FLOAT, [1, HIDDEN, max(1, S >> i), max(1, S >> i)])
+        for i, n in enumerate(map_names)
+    ]
     nodes = [helper.make_node("Constant", [], ["axis1"], value=numpy_helper.from_array(np.array([1], np.int64)))]
     nodes += _sdf_nodes(shape)
-    _save(helper.make_graph(nodes, "sdf_points", inputs,
-                            [helper.make_tensor_value_info("sdf", TensorProto.FLOAT, ["n"])]),
-          out / "sdf_points.onnx", {**meta, "role": "sdf_points"})
+    _save(
+        helper.make_graph(
+            nodes, "sdf_points", inputs, [helper.make_tensor_value_info("sdf", TensorProto.FLOAT, ["n"])]
+        ),
+        out / "sdf_points.onnx",
+        {**meta, "role": "sdf_points"},
+    )
 
     files = {n: manifest_entry(out / n) for n in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")}
-    manifest = {"model_version": meta["model_version"], "conventions_version": cv.CONVENTIONS_VERSION,
-                "variant": "analytic", "multiview": False, "image_size_px": S, "files": files}
+    manifest = {
+        "model_version": meta["model_version"],
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "variant": "analytic",
+        "multiview": False,
+        "image_size_px": S,
+        "files": files,
+    }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return out
 

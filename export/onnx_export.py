@@ -195,8 +195,9 @@ class SDFImagePart(nn.Module):
             a = [interpolation_matrix(sizes[k], pos) for k in self.merged]
             for k, ak in zip(self.merged, a):  # (M, S_k) each, and all of them side by side
                 self.register_buffer(f"interp{k}", torch.tensor(ak, dtype=torch.float32), persistent=False)
-            self.register_buffer("interp_all", torch.tensor(np.concatenate(a, 1), dtype=torch.float32),
-                                 persistent=False)
+            self.register_buffer(
+                "interp_all", torch.tensor(np.concatenate(a, 1), dtype=torch.float32), persistent=False
+            )
 
     def forward(self, image):
         net = self.net
@@ -274,12 +275,12 @@ class SDFPointPart(nn.Module):
                 table = np.searchsorted(np.round(pos, 9), np.round(lattice, 9), side="right") - 1
                 self.register_buffer("union_table", torch.tensor(table, dtype=torch.int64), persistent=False)
             else:  # a point's union cell: the number of interior union nodes at or below it
-                self.register_buffer("union_inner", torch.tensor(pos[1:-1], dtype=torch.float32),
-                                     persistent=False)
+                self.register_buffer("union_inner", torch.tensor(pos[1:-1], dtype=torch.float32), persistent=False)
             # each union cell's lower node and 1 / width
             self.register_buffer("union_low", torch.tensor(pos[:-1], dtype=torch.float32), persistent=False)
-            self.register_buffer("union_inv_width", torch.tensor(1.0 / np.diff(pos), dtype=torch.float32),
-                                 persistent=False)
+            self.register_buffer(
+                "union_inv_width", torch.tensor(1.0 / np.diff(pos), dtype=torch.float32), persistent=False
+            )
             self.union_nodes = len(pos)
         if net.uses_local:
             stream = net.local_stream
@@ -290,8 +291,11 @@ class SDFPointPart(nn.Module):
                     blocks.append(stream.feature_weight(start, start + c))
                 start += c
             # (sum of raw channels + 1, H): the raw maps' weight blocks and the bias as last row
-            self.register_buffer("raw_weight", torch.cat([*blocks, stream.first.bias[:, None]], 1).t().detach()
-                                 if blocks else torch.zeros(0), persistent=False)
+            self.register_buffer(
+                "raw_weight",
+                torch.cat([*blocks, stream.first.bias[:, None]], 1).t().detach() if blocks else torch.zeros(0),
+                persistent=False,
+            )
 
     def _union_grid(self, grid):
         """(1, 1, N, 2) clamped image grid -> the same points' grid on the merged map: the
@@ -326,8 +330,9 @@ class SDFPointPart(nn.Module):
                 if k in self.merged:
                     if k != self.merged[0]:
                         continue  # a placeholder: its map is part of the merged one
-                    sample = F.grid_sample(m, self._union_grid(grid), mode="bilinear",
-                                           align_corners=False).reshape(m.shape[1], -1)
+                    sample = F.grid_sample(m, self._union_grid(grid), mode="bilinear", align_corners=False).reshape(
+                        m.shape[1], -1
+                    )
                 else:
                     sample = F.grid_sample(m, grid, mode="bilinear", align_corners=False).reshape(m.shape[1], -1)
                 if k in self.raw:
@@ -337,14 +342,16 @@ class SDFPointPart(nn.Module):
             if raw:
                 ones = torch.ones_like(raw[0][:1])
                 raw_term = torch.cat([*raw, ones], 0).t()  # (N, raw channels + 1)
-                local = (raw_term @ self.raw_weight if isinstance(projected, int)
-                         else torch.addmm(projected.t(), raw_term, self.raw_weight))  # (N, H)
+                local = (
+                    raw_term @ self.raw_weight
+                    if isinstance(projected, int)
+                    else torch.addmm(projected.t(), raw_term, self.raw_weight)
+                )  # (N, H)
             else:
                 local = projected.t() + net.local_stream.first.bias
         if variant in ("two-stream", "binary", "global"):
             stream = net.global_stream
-            out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points),
-                                                      global_row + stream.first.bias))
+            out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points), global_row + stream.first.bias))
         if variant in ("two-stream", "binary"):
             stream = net.local_stream
             out = out + stream.rest(self._first_layer(stream, stream.point_mlp(points), local))
@@ -368,8 +375,16 @@ def _export(module, args, path: Path, input_names, output_names, dynamic_axes) -
 
 
 def _export_quiet(module, args, path, input_names, output_names, dynamic_axes) -> None:
-    torch.onnx.export(module, args, str(path), input_names=input_names, output_names=output_names,
-                      dynamic_axes=dynamic_axes, opset_version=OPSET, dynamo=False)
+    torch.onnx.export(
+        module,
+        args,
+        str(path),
+        input_names=input_names,
+        output_names=output_names,
+        dynamic_axes=dynamic_axes,
+        opset_version=OPSET,
+        dynamo=False,
+    )
 
 
 def _set_metadata(path: Path, meta: dict) -> None:
@@ -410,17 +425,28 @@ def quantize_point_part(src: Path, dst: Path) -> None:
     level = root.level
     root.setLevel(logging.ERROR)  # the quantiser logs a "consider pre-processing" hint per call
     try:
-        quantize_dynamic(str(src), str(dst), weight_type=QuantType.QInt8, per_channel=True,
-                         op_types_to_quantize=["MatMul", "Gemm"], nodes_to_exclude=keep)
+        quantize_dynamic(
+            str(src),
+            str(dst),
+            weight_type=QuantType.QInt8,
+            per_channel=True,
+            op_types_to_quantize=["MatMul", "Gemm"],
+            nodes_to_exclude=keep,
+        )
     finally:
         root.setLevel(level)
     meta = {p.key: p.value for p in model.metadata_props}
     _set_metadata(dst, {**meta, "precision": "int8"})
 
 
-def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
-                      image_size_px: int = cv.IMAGE_SIZE_PX, pose_checkpoint: Path | None = None,
-                      merge: bool | str = SHIPPED_MERGE) -> dict:
+def export_checkpoint(
+    checkpoint: Path,
+    out: Path,
+    model_version: str = "0.1.0",
+    image_size_px: int = cv.IMAGE_SIZE_PX,
+    pose_checkpoint: Path | None = None,
+    merge: bool | str = SHIPPED_MERGE,
+) -> dict:
     """Export a training checkpoint's networks to ``out``; returns the manifest.
 
     ``pose_checkpoint``: take the pose network from another run (the networks are trained
@@ -446,34 +472,57 @@ def export_checkpoint(checkpoint: Path, out: Path, model_version: str = "0.1.0",
     }
     with torch.no_grad():
         _export(PosePart(pose_net), (image,), out / "pose.onnx", ["image"], ["RT"], None)
-        _set_metadata(out / "pose.onnx", {**common, "role": "pose", "training_steps": pose_steps,
-                                          "parametrisation": pose_net.config.parametrisation,
-                                          "config_hash": config_hash(state["pose_config"]),
-                                          "config": json.dumps(state["pose_config"])})
+        _set_metadata(
+            out / "pose.onnx",
+            {
+                **common,
+                "role": "pose",
+                "training_steps": pose_steps,
+                "parametrisation": pose_net.config.parametrisation,
+                "config_hash": config_hash(state["pose_config"]),
+                "config": json.dumps(state["pose_config"]),
+            },
+        )
         image_part = SDFImagePart(sdf_net, merge=merge)
         feats = image_part(image)
         map_names = [f"map{i}" for i in range(N_MAPS)]
         _export(image_part, (image,), out / "sdf_image.onnx", ["image"], ["global_term", *map_names], None)
         variant = sdf_net.config.variant
-        sdf_meta = {**common, "variant": variant, "config_hash": config_hash(state["sdf_config"]),
-                    "config": json.dumps(state["sdf_config"]),
-                    "multiview": "false"}
+        sdf_meta = {
+            **common,
+            "variant": variant,
+            "config_hash": config_hash(state["sdf_config"]),
+            "config": json.dumps(state["sdf_config"]),
+            "multiview": "false",
+        }
         _set_metadata(out / "sdf_image.onnx", {**sdf_meta, "role": "sdf_image"})
         points = torch.rand(1000, 3) * 2 - 1
         RT = pose_net(image)["RT"]
         K = torch.tensor(cv.intrinsics(image_size_px), dtype=torch.float32)[None]
-        _export(SDFPointPart(sdf_net, merge=merge), (points, K, RT, *feats), out / "sdf_points.onnx",
-                ["points", "K", "RT", "global_term", *map_names], ["sdf"],
-                {"points": {0: "n"}, "sdf": {0: "n"}})
+        _export(
+            SDFPointPart(sdf_net, merge=merge),
+            (points, K, RT, *feats),
+            out / "sdf_points.onnx",
+            ["points", "K", "RT", "global_term", *map_names],
+            ["sdf"],
+            {"points": {0: "n"}, "sdf": {0: "n"}},
+        )
         _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points", "precision": "fp32"})
     quantize_point_part(out / "sdf_points.onnx", out / POINT_FILES["int8"])
     files = {}
     for name in (*MODEL_FILES, POINT_FILES["int8"]):
         p = out / name
         files[name] = manifest_entry(p)
-    manifest = {"model_version": model_version, "conventions_version": cv.CONVENTIONS_VERSION,
-                "variant": variant, "multiview": False, "image_size_px": image_size_px,
-                "training_steps": state["step"], "pose_training_steps": pose_steps, "files": files}
+    manifest = {
+        "model_version": model_version,
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "variant": variant,
+        "multiview": False,
+        "image_size_px": image_size_px,
+        "training_steps": state["step"],
+        "pose_training_steps": pose_steps,
+        "files": files,
+    }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     return manifest
 
@@ -485,8 +534,12 @@ def combined_state(checkpoint: Path, pose_checkpoint: Path | None = None) -> dic
     if pose_checkpoint is None:
         return state
     pose_state = load_checkpoint(pose_checkpoint)
-    return {**state, "pose_config": pose_state["pose_config"], "pose_state": pose_state["pose_state"],
-            "pose_step": pose_state["step"]}
+    return {
+        **state,
+        "pose_config": pose_state["pose_config"],
+        "pose_state": pose_state["pose_state"],
+        "pose_step": pose_state["step"],
+    }
 
 
 def weights_only_checkpoint(checkpoint: Path, out: Path, pose_checkpoint: Path | None = None) -> dict:
@@ -522,20 +575,27 @@ def main(argv=None) -> int:
     parser.add_argument("--checkpoint", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--model-version", default="0.1.0")
-    parser.add_argument("--pose-checkpoint", type=Path, default=None,
-                        help="take the pose network from this checkpoint")
-    parser.add_argument("--weights-checkpoint", type=Path, default=None,
-                        help="also write the exported networks' weights-only checkpoint here "
-                             "(the shipped one: models/checkpoints/default.pt)")
+    parser.add_argument("--pose-checkpoint", type=Path, default=None, help="take the pose network from this checkpoint")
+    parser.add_argument(
+        "--weights-checkpoint",
+        type=Path,
+        default=None,
+        help="also write the exported networks' weights-only checkpoint here "
+        "(the shipped one: models/checkpoints/default.pt)",
+    )
     merges = {"lattice": "lattice", "projected": True, "none": False}
-    parser.add_argument("--merge", choices=tuple(merges),
-                        default=next(k for k, v in merges.items() if v == SHIPPED_MERGE),
-                        help="local maps sampled as one merged map (see merged_map_indices): lattice "
-                             "(the shipped form), projected (the projected maps only) or none (each apart)")
+    parser.add_argument(
+        "--merge",
+        choices=tuple(merges),
+        default=next(k for k, v in merges.items() if v == SHIPPED_MERGE),
+        help="local maps sampled as one merged map (see merged_map_indices): lattice "
+        "(the shipped form), projected (the projected maps only) or none (each apart)",
+    )
     args = parser.parse_args(argv)
     merge = merges[args.merge]
-    manifest = export_checkpoint(args.checkpoint, args.out, args.model_version,
-                                 pose_checkpoint=args.pose_checkpoint, merge=merge)
+    manifest = export_checkpoint(
+        args.checkpoint, args.out, args.model_version, pose_checkpoint=args.pose_checkpoint, merge=merge
+    )
     if args.weights_checkpoint is not None:
         weights_only_checkpoint(args.checkpoint, args.weights_checkpoint, args.pose_checkpoint)
     print(json.dumps(manifest, indent=1))

@@ -62,9 +62,7 @@ def shape_rng(*keys) -> np.random.Generator:
     return np.random.default_rng(words)
 
 
-def sample_views(
-    rng: np.random.Generator, count: int, regime: str
-) -> list[dict]:
+def sample_views(rng: np.random.Generator, count: int, regime: str) -> list[dict]:
     """Camera parameters for ``count`` views: azimuth stratified all around, the regime's ranges."""
     spec = cv.VIEW_REGIMES[regime]
     views = []
@@ -84,8 +82,12 @@ def sample_views(
 def view_camera(params: dict, size_px: int) -> tuple[np.ndarray, np.ndarray]:
     """(K, RT) of a stored view's parameters for the normalised object (VIEW_SCALE applied)."""
     return camera.from_r2n2(
-        params["azimuth_deg"], params["elevation_deg"], params["inplane_deg"],
-        params["distance_ratio"], image_size=size_px, shift=np.asarray(params["shift"]),
+        params["azimuth_deg"],
+        params["elevation_deg"],
+        params["inplane_deg"],
+        params["distance_ratio"],
+        image_size=size_px,
+        shift=np.asarray(params["shift"]),
         object_scale=params.get("object_scale", cv.VIEW_SCALE),
     )
 
@@ -105,12 +107,16 @@ def write_aux_images(images: dict, views_dir: Path, name: str) -> dict:
     normal[images["rgba"][..., 3] == 0] = 0
     _save_png(normal, views_dir / f"{name}_normal.png")
     _save_png(np.round(images["albedo"] * 255).astype(np.uint8), views_dir / f"{name}_albedo.png")
-    return {"depth": f"views/{name}_depth.png", "normal": f"views/{name}_normal.png",
-            "albedo": f"views/{name}_albedo.png"}
+    return {
+        "depth": f"views/{name}_depth.png",
+        "normal": f"views/{name}_normal.png",
+        "albedo": f"views/{name}_albedo.png",
+    }
 
 
-def render_views(mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px: int, regime: str,
-                 aux: bool = True) -> list[dict]:
+def render_views(
+    mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px: int, regime: str, aux: bool = True
+) -> list[dict]:
     """Render ``count`` views into out_dir/views; re-draw a view whose object touches the border."""
     from models.render import Lighting, Renderer, touches_border
 
@@ -135,8 +141,16 @@ def render_views(mesh: trimesh.Trimesh, out_dir: Path, rng, count: int, size_px:
         files = {"rgba": f"views/{name}.png"}
         if aux:
             files.update(write_aux_images(images, out_dir / "views", name))
-        records.append({**params, "files": files, "image_size": size_px,
-                        "object_scale": cv.VIEW_SCALE, "K": K.tolist(), "RT": RT.tolist()})
+        records.append(
+            {
+                **params,
+                "files": files,
+                "image_size": size_px,
+                "object_scale": cv.VIEW_SCALE,
+                "K": K.tolist(),
+                "RT": RT.tolist(),
+            }
+        )
     return records
 
 
@@ -157,8 +171,9 @@ def atomic_shape_dir(shape_dir: Path):
         raise
 
 
-def write_mesh_and_samples(mesh: trimesh.Trimesh, folder: Path, rng, sdf_method: str = "watertight",
-                           scheme: str = "bands") -> None:
+def write_mesh_and_samples(
+    mesh: trimesh.Trimesh, folder: Path, rng, sdf_method: str = "watertight", scheme: str = "bands"
+) -> None:
     """mesh.ply, samples.npz and eval.npz of one shape into ``folder``."""
     from models import sdf
 
@@ -168,8 +183,17 @@ def write_mesh_and_samples(mesh: trimesh.Trimesh, folder: Path, rng, sdf_method:
     np.savez(folder / "eval.npz", **sdf.evaluation_targets(mesh, rng, method=sdf_method))
 
 
-def write_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: int, size_px: int, regime: str,
-                sdf_method: str = "watertight", scheme: str = "bands", aux: bool = True) -> None:
+def write_shape(
+    mesh: trimesh.Trimesh,
+    shape_dir: Path,
+    rng,
+    views: int,
+    size_px: int,
+    regime: str,
+    sdf_method: str = "watertight",
+    scheme: str = "bands",
+    aux: bool = True,
+) -> None:
     """Write one complete shape folder atomically (temp folder + rename)."""
     with atomic_shape_dir(shape_dir) as tmp:
         write_mesh_and_samples(mesh, tmp, rng, sdf_method, scheme)
@@ -187,8 +211,9 @@ def _generate_one(job) -> tuple[str, float]:
     if (shape_dir / "views.json").exists():
         return shape_id, 0.0
     mesh = make_shape(category, seed)
-    write_shape(mesh, shape_dir, shape_rng("views", category, seed, regime), views, size_px,
-                regime, scheme=scheme, aux=aux)
+    write_shape(
+        mesh, shape_dir, shape_rng("views", category, seed, regime), views, size_px, regime, scheme=scheme, aux=aux
+    )
     return shape_id, time.perf_counter() - t0
 
 
@@ -202,15 +227,28 @@ def write_index(root: Path, meta: dict) -> dict:
         seed = int(shape_dir.name.rsplit("_", 1)[1])
         splits[split_of(seed)].append(f"{shape_dir.parent.name}/{shape_dir.name}")
     (root / "splits.json").write_text(json.dumps(splits, indent=1))
-    meta = {**meta, "version": DATASET_VERSION, "conventions_version": cv.CONVENTIONS_VERSION,
-            "counts": {k: len(v) for k, v in splits.items()}}
+    meta = {
+        **meta,
+        "version": DATASET_VERSION,
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "counts": {k: len(v) for k, v in splits.items()},
+    }
     (root / "dataset.json").write_text(json.dumps(meta, indent=1))
     return meta
 
 
-def generate(out: Path, per_category: int, views: int, size_px: int, regime: str, seed: int,
-             categories: list[str] | None = None, jobs: int = 2, scheme: str = "bands",
-             aux: bool = True) -> dict:
+def generate(
+    out: Path,
+    per_category: int,
+    views: int,
+    size_px: int,
+    regime: str,
+    seed: int,
+    categories: list[str] | None = None,
+    jobs: int = 2,
+    scheme: str = "bands",
+    aux: bool = True,
+) -> dict:
     """Generate (or resume) a procedural data set; returns the dataset.json contents."""
     from rich.progress import Progress
 
@@ -220,17 +258,26 @@ def generate(out: Path, per_category: int, views: int, size_px: int, regime: str
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob("*/.*.tmp*"):  # temp folders of a killed earlier run
         shutil.rmtree(stale, ignore_errors=True)
-    work = [(str(out), c, seed + i, views, size_px, regime, scheme, aux)
-            for i in range(per_category) for c in categories]
+    work = [
+        (str(out), c, seed + i, views, size_px, regime, scheme, aux) for i in range(per_category) for c in categories
+    ]
     t0 = time.perf_counter()
     with Progress(transient=False) as progress, ProcessPoolExecutor(jobs) as pool:
         task = progress.add_task("shapes", total=len(work))
         for _ in pool.map(_generate_one, work, chunksize=1):
             progress.advance(task)
     seconds = time.perf_counter() - t0
-    meta = {"source": "procedural", "seed": seed, "per_category": per_category, "views": views,
-            "image_size": size_px, "regime": regime, "scheme": scheme,
-            "categories": categories, "generation_seconds_last_run": round(seconds, 1)}
+    meta = {
+        "source": "procedural",
+        "seed": seed,
+        "per_category": per_category,
+        "views": views,
+        "image_size": size_px,
+        "regime": regime,
+        "scheme": scheme,
+        "categories": categories,
+        "generation_seconds_last_run": round(seconds, 1),
+    }
     return write_index(out, meta)
 
 
@@ -286,8 +333,18 @@ def main(argv=None) -> int:
     importers.add_commands(sub)
     args = parser.parse_args(argv)
     if args.command == "generate":
-        meta = generate(args.out, args.per_category, args.views, args.size, args.regime,
-                        args.seed, args.categories, args.jobs, args.scheme, not args.no_aux)
+        meta = generate(
+            args.out,
+            args.per_category,
+            args.views,
+            args.size,
+            args.regime,
+            args.seed,
+            args.categories,
+            args.jobs,
+            args.scheme,
+            not args.no_aux,
+        )
         print(json.dumps(meta["counts"]), f"in {meta['generation_seconds_last_run']} s")
     elif args.command == "preview":
         preview(args.root, args.output, args.per_category)

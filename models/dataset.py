@@ -31,9 +31,16 @@ def load_view_image(path: Path) -> np.ndarray:
 
 
 class ShapeViews(Dataset):
-    def __init__(self, root, split: str = "train", points_per_item: int = 1024,
-                 surface_points: int = 512, seed: int = 0, max_views: int | None = None,
-                 categories: list[str] | None = None):
+    def __init__(
+        self,
+        root,
+        split: str = "train",
+        points_per_item: int = 1024,
+        surface_points: int = 512,
+        seed: int = 0,
+        max_views: int | None = None,
+        categories: list[str] | None = None,
+    ):
         self.root = Path(root)
         splits = json.loads((self.root / "splits.json").read_text())
         shape_ids = splits[split]

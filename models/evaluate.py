@@ -58,13 +58,24 @@ def best_yaw(pred_vertices, pred_faces, gt_vertices, gt_faces) -> np.ndarray:
     return best
 
 
-def evaluate_view(model: Model, shape_dir: Path, record: dict, options: Options, gt_mesh, gt_surface,
-                  yaw_align: bool = False, cameras: tuple[str, ...] = ("est", "gt")) -> dict:
+def evaluate_view(
+    model: Model,
+    shape_dir: Path,
+    record: dict,
+    options: Options,
+    gt_mesh,
+    gt_surface,
+    yaw_align: bool = False,
+    cameras: tuple[str, ...] = ("est", "gt"),
+) -> dict:
     rgb = load_view_image(shape_dir / record["files"]["rgba"])
     prepared = Prepared(shape_dir.name, rgb, np.ones(rgb.shape[:2], np.float32), None)
     RT_gt = np.asarray(record["RT"])
-    row = {"shape": f"{shape_dir.parent.name}/{shape_dir.name}", "category": shape_dir.parent.name,
-           "view": record["files"]["rgba"]}
+    row = {
+        "shape": f"{shape_dir.parent.name}/{shape_dir.name}",
+        "category": shape_dir.parent.name,
+        "view": record["files"]["rgba"],
+    }
     RT_est = model.estimate_camera(rgb)
     row["d3d"], row["d2d_px"] = camera_errors(RT_est, RT_gt, model.K, gt_surface)
     for label, RT in (("est", RT_est), ("gt", RT_gt)):
@@ -94,8 +105,11 @@ def summarise(rows: list[dict]) -> dict:
     out = {}
     for cat in [*cats, "mean"]:
         sel = rows if cat == "mean" else [r for r in rows if r["category"] == cat]
-        entry = {"n": len(sel), "d2d_px": float(np.mean([r["d2d_px"] for r in sel])),
-                 "d3d": float(np.mean([r["d3d"] for r in sel]))}
+        entry = {
+            "n": len(sel),
+            "d2d_px": float(np.mean([r["d2d_px"] for r in sel])),
+            "d3d": float(np.mean([r["d3d"] for r in sel])),
+        }
         for label in ("est", "gt"):
             if all(r.get(label) == "skipped" for r in sel):
                 continue
@@ -105,26 +119,33 @@ def summarise(rows: list[dict]) -> dict:
                 "cd_x1000": float(np.mean([s["cd_x1000"] for s in ok])) if ok else float("nan"),
                 "emd_x100": float(np.mean([s["emd_x100"] for s in ok])) if ok else float("nan"),
                 "iou_pct": float(np.mean([s["iou_pct"] for s in ok])) if ok else float("nan"),
-                "fscore": {str(p): float(np.mean([s["fscore"][p] for s in ok])) if ok else float("nan")
-                           for p in metrics.F_SCORE_THRESHOLDS_PCT},
+                "fscore": {
+                    str(p): float(np.mean([s["fscore"][p] for s in ok])) if ok else float("nan")
+                    for p in metrics.F_SCORE_THRESHOLDS_PCT
+                },
             }
         out[cat] = entry
     return out
 
 
 def markdown(summary: dict, title: str) -> str:
-    lines = [f"### {title}", "",
-             "| category | n | camera | CD x1000 | EMD x100 | IoU % | F@0.5% | F@1% | F@2% | F@5% | F@10% | F@20% "
-             "| no surface |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"### {title}",
+        "",
+        "| category | n | camera | CD x1000 | EMD x100 | IoU % | F@0.5% | F@1% | F@2% | F@5% | F@10% | F@20% "
+        "| no surface |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for cat, e in summary.items():
         for label in ("est", "gt"):
             if label not in e:
                 continue  # not evaluated
             s = e[label]
             f = [f"{s['fscore'][str(p)]:.3f}" for p in metrics.F_SCORE_THRESHOLDS_PCT]
-            lines.append(f"| {cat} | {e['n']} | {label} | {s['cd_x1000']:.2f} | {s['emd_x100']:.2f} | "
-                         f"{s['iou_pct']:.1f} | " + " | ".join(f) + f" | {s['failed']} |")
+            lines.append(
+                f"| {cat} | {e['n']} | {label} | {s['cd_x1000']:.2f} | {s['emd_x100']:.2f} | "
+                f"{s['iou_pct']:.1f} | " + " | ".join(f) + f" | {s['failed']} |"
+            )
     lines += ["", "| category | camera d_2D px | camera d_3D |", "|---|---|---|"]
     for cat, e in summary.items():
         lines.append(f"| {cat} | {e['d2d_px']:.2f} | {e['d3d']:.4f} |")
@@ -141,12 +162,20 @@ def main(argv=None) -> int:
     parser.add_argument("--limit-per-category", type=int, default=0)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--title", default="")
-    parser.add_argument("--yaw-align", action="store_true",
-                        help="compare with the GT turned by the best of 4 quarter turns about +Y "
-                             "(for meshes not in the category's canonical frame)")
+    parser.add_argument(
+        "--yaw-align",
+        action="store_true",
+        help="compare with the GT turned by the best of 4 quarter turns about +Y "
+        "(for meshes not in the category's canonical frame)",
+    )
     parser.add_argument("--by-shape", action="store_true", help="tables per shape instead of per category")
-    parser.add_argument("--cameras", nargs="+", default=["est", "gt"], choices=["est", "gt"],
-                        help="reconstruct with the estimated and/or the ground-truth camera")
+    parser.add_argument(
+        "--cameras",
+        nargs="+",
+        default=["est", "gt"],
+        choices=["est", "gt"],
+        help="reconstruct with the estimated and/or the ground-truth camera",
+    )
     parser.add_argument("--categories", nargs="*", default=None)
     parser.add_argument("--threads", type=int, default=0, help="onnxruntime intra-op threads")
     args = parser.parse_args(argv)
@@ -169,8 +198,7 @@ def main(argv=None) -> int:
         surface = np.load(shape_dir / "eval.npz")["surface_points"][:CAMERA_POINTS].astype(np.float64)
         records = json.loads((shape_dir / "views.json").read_text())["views"][: args.views]
         for record in records:
-            row = evaluate_view(model, shape_dir, record, options, gt, surface, args.yaw_align,
-                                tuple(args.cameras))
+            row = evaluate_view(model, shape_dir, record, options, gt, surface, args.yaw_align, tuple(args.cameras))
             if args.by_shape:
                 row["category"] = shape_dir.name
             rows.append(row)
@@ -178,13 +206,21 @@ def main(argv=None) -> int:
             print(f"{i + 1}/{len(ids)} shapes, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     summary = summarise(rows)
     args.out.mkdir(parents=True, exist_ok=True)
-    meta = {"data": str(args.data), "split": args.split, "model": str(args.model or "shipped"),
-            "model_version": model.manifest.get("model_version"),
-            "training_steps": model.manifest.get("training_steps"), "resolution": args.resolution,
-            "views_per_shape": args.views, "shapes": len(ids), "seconds": time.perf_counter() - t0}
+    meta = {
+        "data": str(args.data),
+        "split": args.split,
+        "model": str(args.model or "shipped"),
+        "model_version": model.manifest.get("model_version"),
+        "training_steps": model.manifest.get("training_steps"),
+        "resolution": args.resolution,
+        "views_per_shape": args.views,
+        "shapes": len(ids),
+        "seconds": time.perf_counter() - t0,
+    }
     (args.out / "results.json").write_text(json.dumps({"meta": meta, "summary": summary, "rows": rows}, indent=1))
-    title = args.title or (f"{args.split} split of {args.data.name} "
-                           f"({len(ids)} shapes x {args.views} views, {args.resolution}^3)")
+    title = args.title or (
+        f"{args.split} split of {args.data.name} ({len(ids)} shapes x {args.views} views, {args.resolution}^3)"
+    )
     text = markdown(summary, title)
     (args.out / "results.md").write_text(text)
     print(text)

@@ -141,8 +141,7 @@ def _is_placeholder(material) -> bool:
     if image is None or image.size != (2, 2):
         return False
     empty = trimesh.visual.material.empty_material()
-    return bool(np.array_equal(np.asarray(image.convert("RGBA")),
-                               np.asarray(empty.image.convert("RGBA"))))
+    return bool(np.array_equal(np.asarray(image.convert("RGBA")), np.asarray(empty.image.convert("RGBA"))))
 
 
 def _texture_face_colors(geom: trimesh.Trimesh) -> np.ndarray | None:
@@ -256,8 +255,7 @@ def normalise(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, np.ndarray, float
     if not (np.isfinite(centre).all() and np.isfinite(scale) and scale > 0):
         raise BadMesh("degenerate (non-finite normalisation)")
     colors = np.asarray(mesh.visual.face_colors)
-    out = trimesh.Trimesh((np.asarray(mesh.vertices) - centre) * scale, mesh.faces,
-                          face_colors=colors, process=False)
+    out = trimesh.Trimesh((np.asarray(mesh.vertices) - centre) * scale, mesh.faces, face_colors=colors, process=False)
     out.merge_vertices()
     out.remove_unreferenced_vertices()
     method = "soup"
@@ -297,8 +295,9 @@ def r2n2_views(render_dir: Path, limit: int) -> list[tuple[int, tuple, Path]]:
     return found
 
 
-def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, centre, scale,
-                     aux: bool = True) -> list[dict]:
+def write_r2n2_shape(
+    mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, centre, scale, aux: bool = True
+) -> list[dict]:
     """Like :func:`models.data.write_shape` (atomic, soup SDF), with 3D-R2N2 views copied in.
 
     ``views``: :func:`r2n2_views` output; ``centre``, ``scale``: the normalisation of ``mesh``
@@ -332,13 +331,23 @@ def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, c
             iou = float(np.count_nonzero(ours & theirs) / union) if union else 0.0
             if aux:
                 files.update(write_aux_images(rendered, tmp / "views", name))
-            records.append({
-                "azimuth_deg": float(az), "elevation_deg": float(el), "inplane_deg": float(inplane),
-                "distance_ratio": float(ratio), "shift": [float(x) for x in centre],
-                "files": files, "image_size": size, "object_scale": 1.0 / scale,
-                "K": K.tolist(), "RT": RT.tolist(),
-                "source": "r2n2", "r2n2_index": index, "mask_iou": round(iou, 4),
-            })
+            records.append(
+                {
+                    "azimuth_deg": float(az),
+                    "elevation_deg": float(el),
+                    "inplane_deg": float(inplane),
+                    "distance_ratio": float(ratio),
+                    "shift": [float(x) for x in centre],
+                    "files": files,
+                    "image_size": size,
+                    "object_scale": 1.0 / scale,
+                    "K": K.tolist(),
+                    "RT": RT.tolist(),
+                    "source": "r2n2",
+                    "r2n2_index": index,
+                    "mask_iou": round(iou, 4),
+                }
+            )
         (tmp / "views.json").write_text(json.dumps({"views": records}, indent=1))
     return records
 
@@ -348,8 +357,14 @@ def write_r2n2_shape(mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, c
 
 
 def _result(job, status, message="", seconds=0.0, **extra) -> dict:
-    return {"status": status, "file": job["file"], "shape_id": job["shape_id"],
-            "message": message, "seconds": seconds, **extra}
+    return {
+        "status": status,
+        "file": job["file"],
+        "shape_id": job["shape_id"],
+        "message": message,
+        "seconds": seconds,
+        **extra,
+    }
 
 
 def _run_job(job: dict) -> dict:
@@ -376,8 +391,9 @@ def _run_job(job: dict) -> dict:
             extra["views_source"] = "r2n2"
             extra["min_mask_iou"] = min(r["mask_iou"] for r in records)
         else:
-            data.write_shape(mesh, shape_dir, rng, job["views"], job["size"], job["regime"],
-                             sdf_method=method, aux=job["aux"])
+            data.write_shape(
+                mesh, shape_dir, rng, job["views"], job["size"], job["regime"], sdf_method=method, aux=job["aux"]
+            )
             extra["views_source"] = "rendered"
     except BadMesh as e:
         return _result(job, "skipped", str(e))
@@ -402,10 +418,16 @@ def _run_jobs(jobs: list[dict], workers: int, out: Path, meta: dict, skipped: in
         results.append(r)
         if r["status"] == "imported":
             if r.get("min_mask_iou") is not None and r["min_mask_iou"] < MASK_IOU_WARN:
-                print(f"warning: {r['file']}: 3D-R2N2 silhouettes match the mesh poorly "
-                      f"(IoU {r['min_mask_iou']:.2f}); wrong model or frame?", file=sys.stderr)
-            print(f"imported {r['shape_id']} ({r['method']} SDF, {r['faces']} faces, "
-                  f"{r['views_source']} views) in {r['seconds']:.1f} s", flush=True)
+                print(
+                    f"warning: {r['file']}: 3D-R2N2 silhouettes match the mesh poorly "
+                    f"(IoU {r['min_mask_iou']:.2f}); wrong model or frame?",
+                    file=sys.stderr,
+                )
+            print(
+                f"imported {r['shape_id']} ({r['method']} SDF, {r['faces']} faces, "
+                f"{r['views_source']} views) in {r['seconds']:.1f} s",
+                flush=True,
+            )
         elif r["status"] in ("skipped", "failed"):
             print(f"{r['status']} {r['file']}: {r['message']}", file=sys.stderr, flush=True)
 
@@ -425,11 +447,15 @@ def _run_jobs(jobs: list[dict], workers: int, out: Path, meta: dict, skipped: in
         except (OSError, ValueError):
             previous = {}
     previous.pop("counts", None)
-    index = data.write_index(out, {**previous, **meta, "import_seconds_last_run": round(seconds, 1),
-                                   "import_counts_last_run": counts})
-    print(f"imported {counts['imported']}, already present {counts['present']}, "
-          f"skipped {counts['skipped']}, failed {counts['failed']} in {seconds:.1f} s; "
-          f"data set: {json.dumps(index['counts'])}", flush=True)
+    index = data.write_index(
+        out, {**previous, **meta, "import_seconds_last_run": round(seconds, 1), "import_counts_last_run": counts}
+    )
+    print(
+        f"imported {counts['imported']}, already present {counts['present']}, "
+        f"skipped {counts['skipped']}, failed {counts['failed']} in {seconds:.1f} s; "
+        f"data set: {json.dumps(index['counts'])}",
+        flush=True,
+    )
     return {"counts": counts, "results": results, "index": index, "seconds": seconds}
 
 
@@ -490,25 +516,51 @@ def assign_shape_ids(files: list[Path], mesh_dir: Path, category: str | None) ->
     return ids
 
 
-def import_meshes(mesh_dir: Path, out: Path, category: str | None = None, views: int = 24,
-                  size_px: int = cv.IMAGE_SIZE_PX, regime: str = "easy", up: str = "y",
-                  seed: int = 0, jobs: int = 1, aux: bool = True) -> dict:
+def import_meshes(
+    mesh_dir: Path,
+    out: Path,
+    category: str | None = None,
+    views: int = 24,
+    size_px: int = cv.IMAGE_SIZE_PX,
+    regime: str = "easy",
+    up: str = "y",
+    seed: int = 0,
+    jobs: int = 1,
+    aux: bool = True,
+) -> dict:
     """Import a folder of meshes; returns {"counts", "results", "index", "seconds"}."""
     mesh_dir, out = Path(mesh_dir), Path(out)
     if not mesh_dir.exists():
         raise FileNotFoundError(f"{mesh_dir}: no such file or folder")
     files = find_mesh_files(mesh_dir)
     ids = assign_shape_ids(files, mesh_dir, category)
-    work = [{"kind": "mesh", "file": str(f), "shape_id": sid, "out": str(out), "views": views,
-             "size": size_px, "regime": regime, "seed": seed, "up": up, "aux": aux}
-            for f, sid in zip(files, ids, strict=True)]
+    work = [
+        {
+            "kind": "mesh",
+            "file": str(f),
+            "shape_id": sid,
+            "out": str(out),
+            "views": views,
+            "size": size_px,
+            "regime": regime,
+            "seed": seed,
+            "up": up,
+            "aux": aux,
+        }
+        for f, sid in zip(files, ids, strict=True)
+    ]
     if not files:
-        print(f"{mesh_dir}: no {'/'.join(s[1:].upper() for s in MESH_SUFFIXES)} files found",
-              file=sys.stderr)
-    meta = {"source": "meshes", "mesh_dir": str(mesh_dir), "views": views,
-            "image_size": size_px, "regime": regime, "up": up, "seed": seed,
-            "split_rule": "crc32(stem) % 100000 in the folder name; % 10: 9 test, 8 val, "
-                          "else train"}
+        print(f"{mesh_dir}: no {'/'.join(s[1:].upper() for s in MESH_SUFFIXES)} files found", file=sys.stderr)
+    meta = {
+        "source": "meshes",
+        "mesh_dir": str(mesh_dir),
+        "views": views,
+        "image_size": size_px,
+        "regime": regime,
+        "up": up,
+        "seed": seed,
+        "split_rule": "crc32(stem) % 100000 in the folder name; % 10: 9 test, 8 val, else train",
+    }
     return _run_jobs(work, jobs, out, meta)
 
 
@@ -540,16 +592,31 @@ def find_shapenet_models(shapenet_dir: Path, categories: list[str] | None = None
             file, layout = (v1, "v1") if v1.is_file() else (v2, "v2")
             if not file.is_file():
                 file, layout = None, None
-            models.append({"synset": synset, "category": names.get(synset, synset),
-                           "model_id": model_dir.name, "file": file, "layout": layout,
-                           "dir": model_dir})
+            models.append(
+                {
+                    "synset": synset,
+                    "category": names.get(synset, synset),
+                    "model_id": model_dir.name,
+                    "file": file,
+                    "layout": layout,
+                    "dir": model_dir,
+                }
+            )
     return models
 
 
-def import_shapenet(shapenet_dir: Path, out: Path, renderings: Path | None = None,
-                    categories: list[str] | None = None, views: int = 24,
-                    size_px: int = cv.IMAGE_SIZE_PX, regime: str = "easy", seed: int = 0,
-                    jobs: int = 1, aux: bool = True) -> dict:
+def import_shapenet(
+    shapenet_dir: Path,
+    out: Path,
+    renderings: Path | None = None,
+    categories: list[str] | None = None,
+    views: int = 24,
+    size_px: int = cv.IMAGE_SIZE_PX,
+    regime: str = "easy",
+    seed: int = 0,
+    jobs: int = 1,
+    aux: bool = True,
+) -> dict:
     """Import ShapeNet Core (v1/v2), with 3D-R2N2 renderings where given and usable."""
     shapenet_dir, out = Path(shapenet_dir), Path(out)
     if not shapenet_dir.is_dir():
@@ -558,8 +625,7 @@ def import_shapenet(shapenet_dir: Path, out: Path, renderings: Path | None = Non
     layouts = {"v1": 0, "v2": 0}
     for m in find_shapenet_models(shapenet_dir, categories):
         if m["file"] is None:
-            print(f"skipped {m['dir']}: no model.obj or models/model_normalized.obj",
-                  file=sys.stderr)
+            print(f"skipped {m['dir']}: no model.obj or models/model_normalized.obj", file=sys.stderr)
             missing += 1
             continue
         layouts[m["layout"]] += 1
@@ -568,24 +634,43 @@ def import_shapenet(shapenet_dir: Path, out: Path, renderings: Path | None = Non
             candidate = Path(renderings) / m["synset"] / m["model_id"] / "rendering"
             if m["layout"] == "v2":
                 if not v2_warned:
-                    print("warning: 3D-R2N2 cameras are for ShapeNet v1 coordinates; v2 models "
-                          "get views rendered by the project renderer", file=sys.stderr)
+                    print(
+                        "warning: 3D-R2N2 cameras are for ShapeNet v1 coordinates; v2 models "
+                        "get views rendered by the project renderer",
+                        file=sys.stderr,
+                    )
                     v2_warned = True
             elif (candidate / "rendering_metadata.txt").is_file():
                 render_dir = candidate
             else:
                 print(f"note: {candidate}: no renderings, views are rendered", file=sys.stderr)
         stem = sanitize(m["model_id"])
-        work.append({"kind": "shapenet", "file": str(m["file"]),
-                     "shape_id": f"{sanitize(m['category'])}/{shape_folder_name(stem)}",
-                     "out": str(out), "views": views, "size": size_px, "regime": regime,
-                     "seed": seed, "up": "y", "aux": aux,
-                     "renderings": str(render_dir) if render_dir else None})
-    meta = {"source": "shapenet", "shapenet_dir": str(shapenet_dir),
-            "renderings": str(renderings) if renderings else None, "views": views,
-            "image_size": size_px, "regime": regime, "seed": seed, "layouts": layouts,
-            "split_rule": "crc32(model_id) % 100000 in the folder name; % 10: 9 test, 8 val, "
-                          "else train"}
+        work.append(
+            {
+                "kind": "shapenet",
+                "file": str(m["file"]),
+                "shape_id": f"{sanitize(m['category'])}/{shape_folder_name(stem)}",
+                "out": str(out),
+                "views": views,
+                "size": size_px,
+                "regime": regime,
+                "seed": seed,
+                "up": "y",
+                "aux": aux,
+                "renderings": str(render_dir) if render_dir else None,
+            }
+        )
+    meta = {
+        "source": "shapenet",
+        "shapenet_dir": str(shapenet_dir),
+        "renderings": str(renderings) if renderings else None,
+        "views": views,
+        "image_size": size_px,
+        "regime": regime,
+        "seed": seed,
+        "layouts": layouts,
+        "split_rule": "crc32(model_id) % 100000 in the folder name; % 10: 9 test, 8 val, else train",
+    }
     return _run_jobs(work, jobs, out, meta, skipped=missing)
 
 
@@ -596,8 +681,7 @@ def import_shapenet(shapenet_dir: Path, out: Path, renderings: Path | None = Non
 def _common(p) -> None:
     p.add_argument("--out", type=Path, required=True, help="data set folder (created/resumed)")
     p.add_argument("--views", type=int, default=24, help="views per shape")
-    p.add_argument("--size", type=int, default=cv.IMAGE_SIZE_PX,
-                   help="side in px of rendered views")
+    p.add_argument("--size", type=int, default=cv.IMAGE_SIZE_PX, help="side in px of rendered views")
     p.add_argument("--regime", choices=sorted(cv.VIEW_REGIMES), default="easy")
     p.add_argument("--seed", type=int, default=0, help="seed of views / SDF samples")
     p.add_argument("--jobs", type=int, default=1, help="shapes in parallel")
@@ -608,15 +692,18 @@ def add_commands(subparsers) -> None:
     """Register ``import-meshes`` and ``import-shapenet`` on an argparse subparsers object."""
     m = subparsers.add_parser("import-meshes", help="import a folder of OBJ/PLY/GLB/GLTF/OFF/STL")
     m.add_argument("mesh_dir", type=Path, metavar="MESH_DIR")
-    m.add_argument("--category", default=None,
-                   help="category of every mesh (default: the mesh's parent folder name)")
+    m.add_argument("--category", default=None, help="category of every mesh (default: the mesh's parent folder name)")
     m.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the input meshes")
     _common(m)
-    s = subparsers.add_parser("import-shapenet",
-                              help="import ShapeNet Core v1/v2 (+ 3D-R2N2 renderings)")
+    s = subparsers.add_parser("import-shapenet", help="import ShapeNet Core v1/v2 (+ 3D-R2N2 renderings)")
     s.add_argument("shapenet_dir", type=Path, metavar="SHAPENET_DIR")
-    s.add_argument("--renderings", type=Path, default=None, metavar="R2N2_DIR",
-                   help="3D-R2N2 ShapeNetRendering folder (<synset>/<model_id>/rendering/)")
+    s.add_argument(
+        "--renderings",
+        type=Path,
+        default=None,
+        metavar="R2N2_DIR",
+        help="3D-R2N2 ShapeNetRendering folder (<synset>/<model_id>/rendering/)",
+    )
     s.add_argument("--categories", nargs="*", default=None, help="names or synset ids")
     _common(s)
 
@@ -625,12 +712,31 @@ def run_command(args) -> int:
     """Run a command registered by :func:`add_commands`; returns the exit status."""
     try:
         if args.command == "import-meshes":
-            summary = import_meshes(args.mesh_dir, args.out, args.category, args.views, args.size,
-                                    args.regime, args.up, args.seed, args.jobs, not args.no_aux)
+            summary = import_meshes(
+                args.mesh_dir,
+                args.out,
+                args.category,
+                args.views,
+                args.size,
+                args.regime,
+                args.up,
+                args.seed,
+                args.jobs,
+                not args.no_aux,
+            )
         elif args.command == "import-shapenet":
-            summary = import_shapenet(args.shapenet_dir, args.out, args.renderings,
-                                      args.categories, args.views, args.size, args.regime,
-                                      args.seed, args.jobs, not args.no_aux)
+            summary = import_shapenet(
+                args.shapenet_dir,
+                args.out,
+                args.renderings,
+                args.categories,
+                args.views,
+                args.size,
+                args.regime,
+                args.seed,
+                args.jobs,
+                not args.no_aux,
+            )
         else:
             raise ValueError(f"unknown command {args.command!r}")
     except (FileNotFoundError, ValueError) as e:

@@ -341,6 +341,7 @@ def sdf_loss(pred: torch.Tensor, sdf_gt: torch.Tensor, variant: str) -> torch.Te
 
 # --- camera pose ----------------------------------------------------------------------------
 
+
 def rotation_from_6d(b: torch.Tensor) -> torch.Tensor:
     """(B, 6) -> (B, 3, 3) rotation (Zhou et al. 2019, as the paper): rows R_x, R_y, R_z.
 
@@ -369,8 +370,10 @@ class PoseNet(nn.Module):
         self.encoder = Encoder(config.encoder)
         n_out = 6 + (1 if config.parametrisation == "lookat" else 3) + (3 if config.predict_shift else 0)
         self.head = nn.Sequential(
-            nn.Linear(config.encoder.global_dim, config.hidden), nn.ReLU(inplace=True),
-            nn.Linear(config.hidden, config.hidden), nn.ReLU(inplace=True),
+            nn.Linear(config.encoder.global_dim, config.hidden),
+            nn.ReLU(inplace=True),
+            nn.Linear(config.hidden, config.hidden),
+            nn.ReLU(inplace=True),
             nn.Linear(config.hidden, n_out),
         )
         # start near the identity-free average camera: b = (x, y) axes, ratio 0.8
@@ -387,8 +390,9 @@ class PoseNet(nn.Module):
         if self.config.parametrisation == "lookat":
             ratio = torch.sigmoid(out[:, 6]) * 0.4 + 0.6
             t = torch.zeros(B, 3, dtype=out.dtype, device=out.device)
-            t = t + torch.stack([torch.zeros_like(ratio), torch.zeros_like(ratio),
-                                 cv.CAMERA_DISTANCE_UNIT * ratio], dim=1)
+            t = t + torch.stack(
+                [torch.zeros_like(ratio), torch.zeros_like(ratio), cv.CAMERA_DISTANCE_UNIT * ratio], dim=1
+            )
             rest = out[:, 7:]
         else:
             ratio = None

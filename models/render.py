@@ -111,9 +111,7 @@ class Renderer:
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         origins = np.broadcast_to(centre, dirs.shape)
 
-        tri, ray, loc = self.intersector.intersects_id(
-            origins, dirs, multiple_hits=False, return_locations=True
-        )
+        tri, ray, loc = self.intersector.intersects_id(origins, dirs, multiple_hits=False, return_locations=True)
         n = len(pix)
         hit = np.zeros(n, bool)
         hit[ray] = True
@@ -165,12 +163,8 @@ class Renderer:
         flat = (rows * size_px * s + cols).ravel()
         any_hit = coverage > 0
         depth_img = np.where(any_hit, depth[flat].reshape(size_px, size_px), 0).astype(np.float32)
-        normal_img = (normals_cam[flat].reshape(size_px, size_px, 3) * any_hit[..., None]).astype(
-            np.float32
-        )
-        albedo_img = (albedo[flat].reshape(size_px, size_px, 3) * any_hit[..., None]).astype(
-            np.float32
-        )
+        normal_img = (normals_cam[flat].reshape(size_px, size_px, 3) * any_hit[..., None]).astype(np.float32)
+        albedo_img = (albedo[flat].reshape(size_px, size_px, 3) * any_hit[..., None]).astype(np.float32)
         return {"rgba": rgba8, "depth": depth_img, "normal": normal_img, "albedo": albedo_img}
 
 
@@ -184,6 +178,4 @@ def composite(rgba: np.ndarray, background_rgb=(1.0, 1.0, 1.0)) -> np.ndarray:
 def touches_border(alpha: np.ndarray, margin_px: int = 1) -> bool:
     """True when any pixel within ``margin_px`` of the border has coverage (object cut off)."""
     m = margin_px
-    return bool(
-        alpha[:m].any() or alpha[-m:].any() or alpha[:, :m].any() or alpha[:, -m:].any()
-    )
+    return bool(alpha[:m].any() or alpha[-m:].any() or alpha[:, :m].any() or alpha[:, -m:].any())

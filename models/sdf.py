@@ -38,9 +38,7 @@ def signed_distance(mesh: trimesh.Trimesh, points: np.ndarray, method: str = "wa
     if method == "watertight":
         import igl
 
-        dist = igl.signed_distance(
-            points, vertices, faces, sign_type=igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
-        )[0]
+        dist = igl.signed_distance(points, vertices, faces, sign_type=igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)[0]
     elif method == "soup":
         import point_cloud_utils as pcu
 
@@ -57,7 +55,9 @@ def _near_surface_candidates(mesh, count, rng, sigmas=(0.005, 0.015, 0.04, 0.08)
 
 
 def sample_bands(
-    mesh: trimesh.Trimesh, rng: np.random.Generator, method: str = "watertight",
+    mesh: trimesh.Trimesh,
+    rng: np.random.Generator,
+    method: str = "watertight",
     points_per_shape: int = BAND_POINTS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """DISN code's stratified samples plus uniform cube points.
@@ -76,8 +76,11 @@ def sample_bands(
     quota = np.full(len(SDF_BANDS), per_band)
     for i, idx in enumerate(members):
         if len(idx) == 0:
-            same_side = [j for j in range(len(SDF_BANDS)) if j != i and len(members[j])
-                         and (SDF_BANDS[j][0] < 0) == (SDF_BANDS[i][0] < 0)]
+            same_side = [
+                j
+                for j in range(len(SDF_BANDS))
+                if j != i and len(members[j]) and (SDF_BANDS[j][0] < 0) == (SDF_BANDS[i][0] < 0)
+            ]
             receivers = same_side or [j for j in range(len(SDF_BANDS)) if len(members[j])]
             if not receivers:
                 raise ValueError("no SDF samples near the surface (degenerate mesh?)")
@@ -113,8 +116,11 @@ SAMPLERS = {"bands": sample_bands, "gaussian": sample_gaussian}
 
 
 def evaluation_targets(
-    mesh: trimesh.Trimesh, rng: np.random.Generator, method: str = "watertight",
-    surface_points: int = 16384, occupancy_points: int = 100000,
+    mesh: trimesh.Trimesh,
+    rng: np.random.Generator,
+    method: str = "watertight",
+    surface_points: int = 16384,
+    occupancy_points: int = 100000,
 ) -> dict[str, np.ndarray]:
     """What evaluation needs: surface points + normals, uniform occupancy points + labels.
 

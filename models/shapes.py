@@ -298,11 +298,7 @@ def _cs(poly) -> CS:
 def _polys(poly) -> list[np.ndarray]:
     """A polygon ((n, 2) points) or a list of polygons -> list of (n, 2) float arrays."""
     if isinstance(poly, np.ndarray):
-        return (
-            [poly.astype(np.float64)]
-            if poly.ndim == 2
-            else [np.asarray(p, np.float64) for p in poly]
-        )
+        return [poly.astype(np.float64)] if poly.ndim == 2 else [np.asarray(p, np.float64) for p in poly]
     first = poly[0]
     if np.ndim(first) == 1 and len(first) == 2 and np.isscalar(first[0]):
         return [np.asarray(poly, dtype=np.float64)]
@@ -373,12 +369,7 @@ def softbox(c: Vec, s: Vec, r: float, seg: int = 12, R: np.ndarray | None = None
     s = _v(s)
     r = float(min(r, *(s / 2 - 1e-4)))
     h = s / 2 - r
-    corners = [
-        sphere((sx * h[0], sy * h[1], sz * h[2]), r, seg)
-        for sx in (-1, 1)
-        for sy in (-1, 1)
-        for sz in (-1, 1)
-    ]
+    corners = [sphere((sx * h[0], sy * h[1], sz * h[2]), r, seg) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
     return _tf(M.batch_hull(corners), R, c)
 
 
@@ -570,9 +561,7 @@ def _chair_back(rng, S: _Shape, kind, Wb, hb, bt, col_frame, col_panel, x0, y0, 
         zpost = Wb / 2 - pw / 2
         y_start = -0.03
         for sz in (-1, 1):
-            parts.append(
-                (box((0, (hb + y_start) / 2, sz * zpost), (bt, hb - y_start, pw)), col_frame)
-            )
+            parts.append((box((0, (hb + y_start) / 2, sz * zpost), (bt, hb - y_start, pw)), col_frame))
         rail_h = _U(rng, 0.05, 0.14)
         top_rail = box((0, hb - rail_h / 2, 0), (bt * 0.9, rail_h, Wb - 0.01))
         if kind in ("slats_v", "spindle"):
@@ -589,13 +578,9 @@ def _chair_back(rng, S: _Shape, kind, Wb, hb, bt, col_frame, col_panel, x0, y0, 
             for i in range(n):
                 z = -inner / 2 + inner * (i + 0.5) / n
                 if kind == "slats_v":
-                    s = box(
-                        (0, (low + hb - rail_h / 2) / 2, z), (bt * 0.5, hb - rail_h / 2 - low, sw)
-                    )
+                    s = box((0, (low + hb - rail_h / 2) / 2, z), (bt * 0.5, hb - rail_h / 2 - low, sw))
                 else:
-                    s = cyl(
-                        (0, low - 0.01, z), (0, hb - rail_h / 2, z), _U(rng, 0.011, 0.018), seg=10
-                    )
+                    s = cyl((0, low - 0.01, z), (0, hb - rail_h / 2, z), _U(rng, 0.011, 0.018), seg=10)
                 parts.append((s, col_panel if kind == "slats_v" else col_frame))
         else:  # horizontal slats / ladder back
             n = int(rng.integers(2, 6))
@@ -726,9 +711,7 @@ def _chair(rng, S: _Shape) -> str:
         S.add(cyl((xr, ys - 0.02, -zl), (xr, ys - 0.02, zl), tr, seg=10), leg_col)
         S.add(cyl((xf, ys - 0.02, -zl), (xf, ys - 0.02, zl), tr, seg=10), leg_col)
 
-    kind = _pick(
-        rng, ["solid", "slats_v", "slats_h", "spindle", "frame"], [0.35, 0.17, 0.17, 0.13, 0.18]
-    )
+    kind = _pick(rng, ["solid", "slats_v", "slats_h", "spindle", "frame"], [0.35, 0.17, 0.17, 0.13, 0.18])
     if base == "pedestal" and kind in ("spindle", "slats_v"):
         kind = "solid"
     Wb = W * _U(rng, 0.8, 1.0)
@@ -811,11 +794,7 @@ def _table(rng, S: _Shape) -> str:
     tt = _U(rng, 0.025, 0.07)
     wood = _wood(rng)
     glass = rng.random() < 0.12
-    top_col = (
-        _jitter(rng, (178, 205, 205), 6)
-        if glass
-        else (wood if rng.random() < 0.7 else _plastic(rng))
-    )
+    top_col = _jitter(rng, (178, 205, 205), 6) if glass else (wood if rng.random() < 0.7 else _plastic(rng))
     leg_col = wood if (rng.random() < 0.55 and not glass) else _metal(rng)
     yt = H - tt
     if shape == "round":
@@ -866,9 +845,7 @@ def _table(rng, S: _Shape) -> str:
         if rng.random() < 0.5:
             rf = min(_U(rng, 0.25, 0.42) * (Lz / 1.2), 0.45 * Dx)
             S.add(
-                revolve(
-                    [(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48
-                ),
+                revolve([(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48),
                 leg_col,
             )
         else:
@@ -877,9 +854,7 @@ def _table(rng, S: _Shape) -> str:
             for i in range(n):
                 a = 2 * np.pi * i / n + np.pi / 4
                 d = np.array([np.cos(a), 0.0, np.sin(a)])
-                S.add(
-                    bar((0, fh * 2, 0), d * Ra + (0, fh / 2, 0), _U(rng, 0.04, 0.07), fh), leg_col
-                )
+                S.add(bar((0, fh * 2, 0), d * Ra + (0, fh / 2, 0), _U(rng, 0.04, 0.07), fh), leg_col)
         variant = "pedestal"
     elif base == "trestle":
         zp = Lz / 2 - _U(rng, 0.12, 0.3)
@@ -932,9 +907,7 @@ def _bench(rng, S: _Shape) -> str:
     metal = _metal(rng, [0, 2, 3, 5])
     seat_col = wood if rng.random() < 0.8 else _plastic(rng)
     support = _pick(rng, ["legs", "panels", "frame"], [0.45, 0.3, 0.25])
-    sup_col = (
-        _shade(wood, _U(rng, 0.7, 0.9)) if (support != "frame" and rng.random() < 0.6) else metal
-    )
+    sup_col = _shade(wood, _U(rng, 0.7, 0.9)) if (support != "frame" and rng.random() < 0.6) else metal
     ys = H - t
     slatted = rng.random() < 0.5
     if slatted:
@@ -1052,9 +1025,7 @@ def _sofa(rng, S: _Shape) -> str:
     for i in range(n):
         z = zc0 + cw * (i + 0.5)
         S.add(
-            softbox(
-                (D / 2 - seat_d / 2 + 0.01, yc, z), (seat_d, ch, cw), min(ch / 2 - 0.005, 0.05)
-            ),
+            softbox((D / 2 - seat_d / 2 + 0.01, yc, z), (seat_d, ch, cw), min(ch / 2 - 0.005, 0.05)),
             cush,
         )
     if rng.random() < 0.75:  # back cushions
@@ -1110,9 +1081,7 @@ def _cabinet(rng, S: _Shape) -> str:
     W = _U(rng, 0.6, 1.6)
     D = _U(rng, 0.35, 0.65)
     H = _U(rng, 0.5, 2.0)
-    style = _pick(
-        rng, ["doors", "drawers", "mixed", "shelves", "glass"], [0.3, 0.22, 0.22, 0.14, 0.12]
-    )
+    style = _pick(rng, ["doors", "drawers", "mixed", "shelves", "glass"], [0.3, 0.22, 0.22, 0.14, 0.12])
     base = _pick(rng, ["legs", "plinth", "none"], [0.35, 0.4, 0.25])
     body_col = _wood(rng) if rng.random() < 0.65 else _plastic(rng)
     groove = _shade(body_col, 0.5)
@@ -1126,9 +1095,7 @@ def _cabinet(rng, S: _Shape) -> str:
     S.add(box((0, yb + Hc / 2, 0), (D, Hc, W)), body_col)
     if tt:
         S.add(
-            box(
-                (top_over / 2, H - tt / 2 - 0.003, 0), (D + top_over, tt + 0.006, W + 2 * top_over)
-            ),
+            box((top_over / 2, H - tt / 2 - 0.003, 0), (D + top_over, tt + 0.006, W + 2 * top_over)),
             body_col,
         )
     if base == "legs":
@@ -1139,21 +1106,15 @@ def _cabinet(rng, S: _Shape) -> str:
                 p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
                 S.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), lc)
     elif base == "plinth":
-        S.add(
-            box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), _shade(body_col, 0.4)
-        )
+        S.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), _shade(body_col, 0.4))
     g = _U(rng, 0.012, 0.02)  # groove width
     m = _U(rng, 0.015, 0.04)  # margin to the carcass edge
     y_lo, y_hi = yb + m, yb + Hc - m
     z_lo, z_hi = -W / 2 + m, W / 2 - m
 
     def groove_rect(y0, y1, z0, z1):
-        outer = CS.square((z1 - z0 + g, y1 - y0 + g), True).translate(
-            ((z0 + z1) / 2, (y0 + y1) / 2)
-        )
-        inner = CS.square((z1 - z0 - g, y1 - y0 - g), True).translate(
-            ((z0 + z1) / 2, (y0 + y1) / 2)
-        )
+        outer = CS.square((z1 - z0 + g, y1 - y0 + g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
+        inner = CS.square((z1 - z0 - g, y1 - y0 - g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
         S.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
 
     fronts: list[tuple[float, float, float, float, str]] = []  # y0, y1, z0, z1, 'door'|'drawer'
@@ -1292,9 +1253,7 @@ def _nacelle(c, Ln, Rn, col, fan_col, seg=24) -> list[tuple[M, RGB, str]]:
     ]
     body = revolve(prof, "x", c, seg)
     cut = cyl_axis(_v(c) + (Ln / 2, 0, 0), "x", 0.05, Rn * 0.75, seg=seg)
-    spinner = cyl(
-        _v(c) + (Ln / 2 - 0.03, 0, 0), _v(c) + (Ln / 2 - 0.005, 0, 0), Rn * 0.3, 0.004, 12
-    )
+    spinner = cyl(_v(c) + (Ln / 2 - 0.03, 0, 0), _v(c) + (Ln / 2 - 0.005, 0, 0), Rn * 0.3, 0.004, 12)
     return [(body, col, "add"), (cut, fan_col, "cut"), (spinner, _shade(col, 0.8), "add")]
 
 
@@ -1313,14 +1272,10 @@ def _propeller(S: _Shape, rng, c: Vec, nb: int, Lb: float, col: RGB, hub_col: RG
 def _airplane(rng, S: _Shape) -> str:
     kind = _pick(rng, ["airliner", "fighter", "prop", "bizjet"], [0.38, 0.22, 0.24, 0.16])
     if kind == "fighter":
-        body = _jitter(
-            rng, _pick(rng, [(120, 128, 136), (90, 100, 80), (60, 64, 70), (170, 175, 180)]), 8
-        )
+        body = _jitter(rng, _pick(rng, [(120, 128, 136), (90, 100, 80), (60, 64, 70), (170, 175, 180)]), 8)
         wing_col, tail_col = body, body
     else:
-        body = _jitter(
-            rng, _pick(rng, [(240, 240, 242), (225, 228, 232), (200, 204, 210), (250, 250, 250)]), 4
-        )
+        body = _jitter(rng, _pick(rng, [(240, 240, 242), (225, 228, 232), (200, 204, 210), (250, 250, 250)]), 4)
         wing_col = _jitter(rng, (190, 194, 200), 6) if rng.random() < 0.6 else body
         tail_col = _paint(rng) if rng.random() < 0.6 else body
     metal = _metal(rng, [0, 3])
@@ -1491,9 +1446,7 @@ def _airplane(rng, S: _Shape) -> str:
         pcol = _pick(rng, [DARK, (40, 40, 44), (180, 180, 185)])
         if rng.random() < 0.5:
             S.add(cyl((x1 - 0.03, 0, 0), (x1 + 0.06, 0, 0), R * 0.45, 0.006, 16), _shade(body, 0.8))
-            _propeller(
-                S, rng, (x1 + 0.0, 0, 0), nb, _U(rng, 0.18, 0.26), pcol, _shade(body, 0.8), R * 0.3
-            )
+            _propeller(S, rng, (x1 + 0.0, 0, 0), nb, _U(rng, 0.18, 0.26), pcol, _shade(body, 0.8), R * 0.3)
             variant += "/nose"
         else:
             Ln, Rn = _U(rng, 0.2, 0.28), R * _U(rng, 0.45, 0.6)
@@ -1667,12 +1620,7 @@ def _car(rng, S: _Shape) -> str:
 
     u = np.linspace(0, 1, 26)
     xs = -1 + 2 * (1 - np.cos(np.pi * u)) / 2
-    rings = [
-        _superellipse_ring(
-            x, 0.0, (top(x) + bot(x)) / 2, width(x) / 2, (top(x) - bot(x)) / 2, n_exp
-        )
-        for x in xs
-    ]
+    rings = [_superellipse_ring(x, 0.0, (top(x) + bot(x)) / 2, width(x) / 2, (top(x) - bot(x)) / 2, n_exp) for x in xs]
     S.add(loft(rings), paint)
     # greenhouse
     pts = []
@@ -1821,18 +1769,14 @@ def _watercraft(rng, S: _Shape) -> str:
         S.add(revolve(prof, "x", (0, 0, 0), 32), col)
         xs_ = _U(rng, 0.05, 0.35)
         sl, sh = _U(rng, 0.2, 0.32), _U(rng, 0.14, 0.22)
-        S.add(
-            rbox((xs_, R + sh / 2 - 0.02, 0), (sl, sh + 0.04, _U(rng, 0.05, 0.08)), 0.025, "y"), col
-        )
+        S.add(rbox((xs_, R + sh / 2 - 0.02, 0), (sl, sh + 0.04, _U(rng, 0.05, 0.08)), 0.025, "y"), col)
         fin = wing(0.1, 0.12, 0.6, 0.1, 10).translate((xs_ + 0.03, R + sh * 0.6, 0))
         S.add(fin, col)
         S.add(fin.mirror((0, 0, 1)), col)
         for a in (0, 90, 180, 270):
             f = wing(0.14, R + 0.12, 0.6, 0.1, 25, 0)
             S.add(_tf(f, _rx(a), (-0.85, 0, 0)), col)
-        _propeller(
-            S, rng, (-1.0, 0, 0), int(rng.integers(5, 8)), 0.1, (150, 120, 70), (150, 120, 70), 0.03
-        )
+        _propeller(S, rng, (-1.0, 0, 0), int(rng.integers(5, 8)), 0.1, (150, 120, 70), (150, 120, 70), 0.03)
         return kind
     hull_col = _jitter(
         rng,
@@ -1908,11 +1852,7 @@ def _watercraft(rng, S: _Shape) -> str:
 
     def depth(x):
         sv = (x + 1) / 2
-        return (
-            D
-            * (1 - 0.75 * max(0.0, (sv - 0.7) / 0.3) ** 1.5)
-            * (1 - 0.3 * max(0.0, (0.15 - sv) / 0.15))
-        )
+        return D * (1 - 0.75 * max(0.0, (sv - 0.7) / 0.3) ** 1.5) * (1 - 0.3 * max(0.0, (0.15 - sv) / 0.15))
 
     def deck(x):
         if double_ender:
@@ -1932,11 +1872,7 @@ def _watercraft(rng, S: _Shape) -> str:
         xi = xs[ok & (xs > -1 + t)]
         if not double_ender:
             xi = np.concatenate([[-1 + t], xi])
-        inner = loft(
-            _hull_rings(
-                xi, lambda x: beam(x) - 2 * t, lambda x: depth(x) - t, deck, full, vee, extend=0.3
-            )
-        )
+        inner = loft(_hull_rings(xi, lambda x: beam(x) - 2 * t, lambda x: depth(x) - t, deck, full, vee, extend=0.3))
         S.cut(inner, deck_col if rng.random() < 0.5 else _shade(hull_col, 0.85))
         for xt in np.linspace(-0.5, 0.4, int(rng.integers(2, 4))):
             S.add(box((xt, deck(xt) - 0.05, 0), (0.08, 0.022, beam(xt) - 0.01)), deck_col)
@@ -1960,9 +1896,7 @@ def _watercraft(rng, S: _Shape) -> str:
         return variant
     # deck plate
     xd = np.linspace(-1, 0.98, 24)
-    deck_poly = [(x, beam(x) / 2 - 0.01) for x in xd] + [
-        (x, -(beam(x) / 2 - 0.01)) for x in xd[::-1]
-    ]
+    deck_poly = [(x, beam(x) / 2 - 0.01) for x in xd] + [(x, -(beam(x) / 2 - 0.01)) for x in xd[::-1]]
     S.add(extrude(np.asarray(deck_poly), "xz", fb - 0.02, fb + 0.012), deck_col)
     if kind == "sailboat":
         cl = _U(rng, 0.4, 0.7)
@@ -1994,9 +1928,7 @@ def _watercraft(rng, S: _Shape) -> str:
         yk = deck(xk + 0.1) - depth(xk + 0.1) + 0.03
         S.add(extrude(np.asarray(kp) + (xk, yk), "xy", -0.018, 0.018), bottom_col)
         if rng.random() < 0.5:
-            S.add(
-                ellipsoid((xk + 0.1 - 0.1, yk - D - kd + 0.03, 0), (0.14, 0.035, 0.035), 12), DARK
-            )
+            S.add(ellipsoid((xk + 0.1 - 0.1, yk - D - kd + 0.03, 0), (0.14, 0.035, 0.035), 12), DARK)
         sail_col = _jitter(rng, _pick(rng, [(245, 245, 240), (240, 235, 215), (230, 230, 230)]), 5)
         if rng.random() < 0.8:
             main = [
@@ -2065,8 +1997,7 @@ def _watercraft(rng, S: _Shape) -> str:
     fh = _U(rng, 0.12, 0.22)
     S.add(
         _tf(
-            ellipsoid((0, 0, 0), (1, 1, 1), 16).scale((0.08, fh, 0.05))
-            ^ box((0, fh / 2, 0), (1, fh, 1)),
+            ellipsoid((0, 0, 0), (1, 1, 1), 16).scale((0.08, fh, 0.05)) ^ box((0, fh / 2, 0), (1, fh, 1)),
             _rz(10),
             (xs0 - 0.02, y - 0.02, 0),
         ),
@@ -2091,9 +2022,7 @@ def _watercraft(rng, S: _Shape) -> str:
             S.add(cyl((xt, fb, 0), (xt, fb + 0.05, 0), 0.07, 0.06, 16), sup_col)
             sgn = 1 if xt > 0 else -1
             for sz in (-0.02, 0.02):
-                S.add(
-                    cyl((xt, fb + 0.03, sz), (xt + sgn * 0.25, fb + 0.04, sz), 0.012, seg=8), DARK
-                )
+                S.add(cyl((xt, fb + 0.03, sz), (xt + sgn * 0.25, fb + 0.04, sz), 0.012, seg=8), DARK)
         S.add(cyl((xs0, y, 0), (xs0, y + 0.35, 0), 0.015, seg=8), DARK)
         S.add(box((xs0, y + 0.28, 0), (0.03, 0.03, 0.2)), DARK)
     else:
@@ -2138,16 +2067,10 @@ def _display(rng, S: _Shape) -> str:
     yc = y0 + (Hp + chin) / 2
     if kind == "crt":
         Dd = Wp * _U(rng, 0.6, 0.9)
-        front = [
-            (T / 2, sy * (Hp / 2 + bz), sz * (Wp / 2 + bz)) for sy in (-1, 1) for sz in (-1, 1)
-        ]
-        back = [
-            (T / 2 - Dd, sy * Hp / 2 * 0.6, sz * Wp / 2 * 0.55) for sy in (-1, 1) for sz in (-1, 1)
-        ]
+        front = [(T / 2, sy * (Hp / 2 + bz), sz * (Wp / 2 + bz)) for sy in (-1, 1) for sz in (-1, 1)]
+        back = [(T / 2 - Dd, sy * Hp / 2 * 0.6, sz * Wp / 2 * 0.55) for sy in (-1, 1) for sz in (-1, 1)]
         S.add(
-            hull_pts(front + [(T / 2 - 0.1, p[1], p[2]) for p in front] + back).translate(
-                (0, yc, 0)
-            ),
+            hull_pts(front + [(T / 2 - 0.1, p[1], p[2]) for p in front] + back).translate((0, yc, 0)),
             body,
         )
         S.add(box((-Dd * 0.35, 0.03 + 0.005, 0), (Dd * 0.5, 0.06, Wp * 0.4)), body)
@@ -2162,9 +2085,7 @@ def _display(rng, S: _Shape) -> str:
             y = yc - Hp / 2 - bz / 2
             z = -Wp / 2 + 0.06 + 0.06 * k
             S.add(cyl((T / 2 - 0.01, y, z), (T / 2 + 0.012, y, z), 0.014, seg=12), vent)
-        S.add(
-            box((-Dd * 0.3, yc / 2, 0), (Dd * 0.3, yc, Wp * 0.3)), body
-        )  # swivel neck into the tube
+        S.add(box((-Dd * 0.3, yc / 2, 0), (Dd * 0.3, yc, Wp * 0.3)), body)  # swivel neck into the tube
     else:
         r = _U(rng, 0.0, 0.04)
         S.add(rbox((0, yc, 0), (T, Hp + 2 * bz + chin, Wp + 2 * bz), r, "x"), body)
@@ -2194,18 +2115,14 @@ def _display(rng, S: _Shape) -> str:
             S.add(bar((back_x - 0.02, top_y, 0), (fx, fh, 0), neck_w, 0.035), stand_col)
         else:
             S.add(
-                box(
-                    (back_x - 0.03, (top_y + fh) / 2 - 0.005, 0), (0.04, top_y - fh + 0.01, neck_w)
-                ),
+                box((back_x - 0.03, (top_y + fh) / 2 - 0.005, 0), (0.04, top_y - fh + 0.01, neck_w)),
                 stand_col,
             )
             fx = back_x - 0.03
         S.add(box((back_x + 0.015, top_y, 0), (0.07, 0.12, neck_w)), stand_col)
         foot = _pick(rng, ["disc", "rect", "v"])
         if foot == "disc":
-            S.add(
-                cyl((fx + 0.05, 0, 0), (fx + 0.05, fh, 0), _U(rng, 0.22, 0.35), seg=40), stand_col
-            )
+            S.add(cyl((fx + 0.05, 0, 0), (fx + 0.05, fh, 0), _U(rng, 0.22, 0.35), seg=40), stand_col)
         elif foot == "rect":
             S.add(
                 rbox((fx + 0.08, fh / 2, 0), (_U(rng, 0.35, 0.5), fh, _U(rng, 0.5, 0.8)), 0.05),
@@ -2304,9 +2221,7 @@ def _lamp(rng, S: _Shape) -> str:
             [0.4, 0.2, 0.3 if kind == "table" else 0.0, 0.1],
         )
         base_col = (
-            metal
-            if rng.random() < 0.5
-            else _pick(rng, [_wood(rng), _plastic(rng), _jitter(rng, (200, 200, 190), 20)])
+            metal if rng.random() < 0.5 else _pick(rng, [_wood(rng), _plastic(rng), _jitter(rng, (200, 200, 190), 20)])
         )
         rb = _U(rng, 0.25, 0.42) if kind == "table" else _U(rng, 0.22, 0.35)
         if sk == "dome":
@@ -2331,16 +2246,10 @@ def _lamp(rng, S: _Shape) -> str:
             vr, vh = _U(rng, 0.12, 0.25), _U(rng, 0.3, 0.55)
             ys = np.linspace(0, vh, 16)
             pk = _U(rng, 0.3, 0.6)
-            rr = vr * (
-                0.45 + 0.55 * np.sin(np.pi * np.clip(ys / vh / (2 * pk) if pk else 0, 0, 1)) ** 0.8
-            )
+            rr = vr * (0.45 + 0.55 * np.sin(np.pi * np.clip(ys / vh / (2 * pk) if pk else 0, 0, 1)) ** 0.8)
             rr = np.minimum(rr, vr)
             rr[-1] = max(pr * 2, 0.04)
-            prof = (
-                [(0.0, 0.0)]
-                + [(float(a), float(b)) for a, b in zip(rr, ys, strict=True)]
-                + [(0.0, vh)]
-            )
+            prof = [(0.0, 0.0)] + [(float(a), float(b)) for a, b in zip(rr, ys, strict=True)] + [(0.0, vh)]
             S.add(revolve(prof, "y", seg=36), base_col)
             y_base = vh
         else:
@@ -2348,9 +2257,7 @@ def _lamp(rng, S: _Shape) -> str:
             for i in range(3):
                 a = 2 * np.pi * i / 3
                 S.add(
-                    cyl(
-                        (0.3 * np.cos(a), 0, 0.3 * np.sin(a)), (0, y_base + 0.02, 0), 0.016, seg=10
-                    ),
+                    cyl((0.3 * np.cos(a), 0, 0.3 * np.sin(a)), (0, y_base + 0.02, 0), 0.016, seg=10),
                     base_col,
                 )
             S.add(sphere((0, y_base, 0), 0.035, 12), base_col)
@@ -2393,9 +2300,7 @@ def _lamp(rng, S: _Shape) -> str:
         for a, b in ((p0, p1), (p1, p2)):
             if twin:
                 for sz in (-1, 1):
-                    S.add(
-                        cyl(a + (0, 0, sz * 0.025), b + (0, 0, sz * 0.025), ar * 0.8, seg=10), metal
-                    )
+                    S.add(cyl(a + (0, 0, sz * 0.025), b + (0, 0, sz * 0.025), ar * 0.8, seg=10), metal)
             else:
                 S.add(cyl(a, b, ar, seg=10), metal)
         for p in (p0 + (0, 0.02, 0), p1):
@@ -2433,9 +2338,7 @@ def _lamp(rng, S: _Shape) -> str:
         S.add(tube(pts, _U(rng, 0.014, 0.02), 10), metal)
         end = pts[-1]
         hr = _U(rng, 0.18, 0.3)
-        _add_shade(
-            rng, S, end - (0, hr * 0.75 + 0.02, 0), "dome", hr, hr, hr * 0.75, t, shade_col, metal
-        )
+        _add_shade(rng, S, end - (0, hr * 0.75 + 0.02, 0), "dome", hr, hr, hr * 0.75, t, shade_col, metal)
         S.add(cyl(end - (0, 0.05, 0), end + (0, 0.01, 0), 0.025, seg=12), metal)
         return "arc"
     # pendant
@@ -2453,9 +2356,7 @@ def _lamp(rng, S: _Shape) -> str:
 
 
 def _loudspeaker(rng, S: _Shape) -> str:
-    kind = _pick(
-        rng, ["tower", "bookshelf", "sub", "center", "column"], [0.3, 0.3, 0.14, 0.12, 0.14]
-    )
+    kind = _pick(rng, ["tower", "bookshelf", "sub", "center", "column"], [0.3, 0.3, 0.14, 0.12, 0.14])
     cab_col = _pick(
         rng,
         [
@@ -2477,9 +2378,7 @@ def _loudspeaker(rng, S: _Shape) -> str:
     ring_col = _shade(cab_col, 0.6) if rng.random() < 0.5 else DARK
     if kind == "column":
         R, H = _U(rng, 0.25, 0.4), _U(rng, 0.8, 1.6)
-        S.add(
-            cyl((0, 0.02, 0), (0, H, 0), R, seg=48), _fabric(rng) if rng.random() < 0.6 else cab_col
-        )
+        S.add(cyl((0, 0.02, 0), (0, H, 0), R, seg=48), _fabric(rng) if rng.random() < 0.6 else cab_col)
         S.add(cyl((0, H - 0.04, 0), (0, H + 0.01, 0), R * 1.01, seg=48), _plastic(rng))
         S.add(cyl((0, 0, 0), (0, 0.04, 0), R * 0.95, seg=48), DARK)
         rd = min(R * 0.6, 0.18)
@@ -2562,13 +2461,10 @@ def _loudspeaker(rng, S: _Shape) -> str:
             ]
             S.add(revolve(prof, "x", (xf, y, z), 40), cone_col)
             S.add(torus((xf - 0.012, y, z), rd * 0.9, 0.015, "x", 40, 8), RUBBER)
-            S.add(
-                sphere((xf - dep, y, z), rd * 0.3, 16) ^ box((xf, y, z), (2 * dep, 1, 1)), cone_col
-            )
+            S.add(sphere((xf - dep, y, z), rd * 0.3, 16) ^ box((xf, y, z), (2 * dep, 1, 1)), cone_col)
         else:
             S.add(
-                sphere((xf - dep - 0.01, y, z), rd * 0.75, 16)
-                ^ box((xf, y, z), (2 * dep + 0.02, 1, 1)),
+                sphere((xf - dep - 0.01, y, z), rd * 0.75, 16) ^ box((xf, y, z), (2 * dep + 0.02, 1, 1)),
                 _shade(cone_col, 1.2),
             )
     if rng.random() < 0.5:  # bass reflex port
@@ -2645,9 +2541,7 @@ def _telephone(rng, S: _Shape) -> str:
             box((xf, sy0 + (H - bez - sy0) / 2, 0), (0.016, H - bez - sy0 - 0.05, Wd - 2 * bez)),
             GLASS,
         )
-        key_col = _pick(
-            rng, [_jitter(rng, (200, 200, 205), 5), _jitter(rng, (40, 40, 44), 4), _plastic(rng)]
-        )
+        key_col = _pick(rng, [_jitter(rng, (200, 200, 205), 5), _jitter(rng, (40, 40, 44), 4), _plastic(rng)])
         kw, kh = (Wd - 2 * bez) / 3, (sy0 - 0.35) / 4
         for i in range(4):
             for j in range(3):
@@ -2656,9 +2550,7 @@ def _telephone(rng, S: _Shape) -> str:
         S.add(torus((xf, sy0 - 0.12, 0), 0.08, 0.018, "x", 24, 8), key_col)
         S.add(cyl((xf - 0.01, sy0 - 0.12, 0), (xf + 0.015, sy0 - 0.12, 0), 0.045, seg=16), key_col)
         if rng.random() < 0.4:
-            S.add(
-                cyl((0, H - 0.05, Wd / 2 - 0.1), (0, H + 0.25, Wd / 2 - 0.1), 0.03, 0.022, 12), DARK
-            )
+            S.add(cyl((0, H - 0.05, Wd / 2 - 0.1), (0, H + 0.25, Wd / 2 - 0.1), 0.03, 0.022, 12), DARK)
         return kind
     # desk phone
     D, Wd = _U(rng, 0.8, 1.0), _U(rng, 0.9, 1.2)
@@ -2702,9 +2594,7 @@ def _telephone(rng, S: _Shape) -> str:
     e1 = np.cross(d / np.linalg.norm(d), (0, 1, 0))
     e1 /= np.linalg.norm(e1) + 1e-9
     e2 = np.cross(d / np.linalg.norm(d), e1)
-    pts = [
-        a + d * k / n + 0.022 * (np.cos(k * 1.3) * e1 + np.sin(k * 1.3) * e2) for k in range(n + 1)
-    ]
+    pts = [a + d * k / n + 0.022 * (np.cos(k * 1.3) * e1 + np.sin(k * 1.3) * e2) for k in range(n + 1)]
     S.add(tube(pts, 0.011, 6, joints=True), body)
     return "desk"
 
@@ -2715,9 +2605,7 @@ def _rifle(rng, S: _Shape) -> str:
     if kind in ("hunting", "shotgun") and rng.random() < 0.75:
         stock_col = _wood(rng)
     else:
-        stock_col = _jitter(
-            rng, _pick(rng, [(35, 35, 38), (150, 130, 95), (80, 90, 60), (60, 62, 66)]), 5
-        )
+        stock_col = _jitter(rng, _pick(rng, [(35, 35, 38), (150, 130, 95), (80, 90, 60), (60, 62, 66)]), 5)
     xm = 1.0  # muzzle
     xr0, xr1 = -_U(rng, 0.3, 0.4), _U(rng, 0.1, 0.25)
     hr = _U(rng, 0.08, 0.12)
@@ -2848,11 +2736,7 @@ def _rifle(rng, S: _Shape) -> str:
         S.add(cyl((px, yb - br - 0.025, 0), (px + pl, yb - br - 0.025, 0), 0.04, seg=12), stock_col)
         S.add(sphere((xm - 0.02, yb + br, 0), 0.012, 8), (200, 200, 200))
     variant = kind
-    if (
-        kind in ("sniper", "hunting")
-        and rng.random() < 0.8
-        or (kind == "assault" and rng.random() < 0.3)
-    ):
+    if kind in ("sniper", "hunting") and rng.random() < 0.8 or (kind == "assault" and rng.random() < 0.3):
         sr = _U(rng, 0.02, 0.028)
         sl = _U(rng, 0.35, 0.5)
         ys = yr + hr / 2 + _U(rng, 0.04, 0.06)

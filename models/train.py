@@ -63,8 +63,11 @@ class TrainConfig:
     beta1: float = _opt(0.9, "Adam beta1 (DISN code: 0.5)")
     lr_decay_every_samples: int = _opt(200000, "multiply lr by lr_decay every this many images (code: 0.9 / 200k)")
     lr_decay: float = _opt(0.9, "lr decay factor")
-    fast: bool = _opt(False, "use the split-weight / projected-map form in training (slower at training "
-                             "point counts: see bench/bench_train.py)")
+    fast: bool = _opt(
+        False,
+        "use the split-weight / projected-map form in training (slower at training "
+        "point counts: see bench/bench_train.py)",
+    )
     predict_shift: bool = _opt(False, "pose shift head (for 'hard' views)")
     seed: int = _opt(0, "seed of weights init and data order")
     threads: int = _opt(0, "torch intra-op threads; 0 = torch default")
@@ -76,8 +79,9 @@ class TrainConfig:
 
 def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
     if cfg.preset == "slim":
-        sdf = SDFConfig(variant=cfg.variant, encoder=slim_encoder(), point_widths=(64, 128, 256),
-                        decoder_widths=(256, 128))
+        sdf = SDFConfig(
+            variant=cfg.variant, encoder=slim_encoder(), point_widths=(64, 128, 256), decoder_widths=(256, 128)
+        )
         pose = PoseConfig(encoder=slim_encoder(), hidden=256, predict_shift=cfg.predict_shift)
     elif cfg.preset == "tiny":  # smoke tests only
         enc = EncoderConfig(width=0.125, input_size_px=64, global_dim=32, global_pool_px=2)
@@ -100,8 +104,9 @@ def parse_args(argv=None) -> TrainConfig:
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
         if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
-                                help=f.metadata.get("help"))
+            parser.add_argument(
+                flag, action=argparse.BooleanOptionalAction, default=f.default, help=f.metadata.get("help")
+            )
         else:
             kind = {"int": int, "float": float, "str": str}.get(f.type, str)
             parser.add_argument(flag, type=kind, default=f.default, help=f.metadata.get("help"))
@@ -113,8 +118,9 @@ def load_checkpoint(path: Path) -> dict:
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for corrupt files
-        raise SystemExit(f"{path}: cannot read checkpoint ({type(exc).__name__}: {exc}); "
-                         "delete it to start over") from None
+        raise SystemExit(
+            f"{path}: cannot read checkpoint ({type(exc).__name__}: {exc}); delete it to start over"
+        ) from None
 
 
 def build_models(state: dict) -> tuple[SDFNet | None, PoseNet | None]:
@@ -151,10 +157,12 @@ class Trainer:
         betas = (cfg.beta1, 0.999)
         self.opt_sdf = torch.optim.Adam(self.sdf_net.parameters(), cfg.lr, betas=betas) if self.sdf_net else None
         self.opt_pose = torch.optim.Adam(self.pose_net.parameters(), cfg.lr, betas=betas) if self.pose_net else None
-        self.train_set = ShapeViews(cfg.data, "train", cfg.points, cfg.surface_points, cfg.seed,
-                                    max_views=cfg.max_views or None)
-        self.val_set = ShapeViews(cfg.data, "val", cfg.points, cfg.surface_points, cfg.seed + 1,
-                                  max_views=cfg.max_views or None)
+        self.train_set = ShapeViews(
+            cfg.data, "train", cfg.points, cfg.surface_points, cfg.seed, max_views=cfg.max_views or None
+        )
+        self.val_set = ShapeViews(
+            cfg.data, "val", cfg.points, cfg.surface_points, cfg.seed + 1, max_views=cfg.max_views or None
+        )
         self.step = 0
         self.epoch = 0
         self.position = 0  # index into this epoch's permutation
@@ -200,8 +208,11 @@ class Trainer:
             "pose_state": self.pose_net.state_dict() if self.pose_net else None,
             "opt_sdf": self.opt_sdf.state_dict() if self.opt_sdf else None,
             "opt_pose": self.opt_pose.state_dict() if self.opt_pose else None,
-            "step": self.step, "epoch": self.epoch, "position": self.position,
-            "seconds": self.seconds, "torch_rng": torch.get_rng_state(),
+            "step": self.step,
+            "epoch": self.epoch,
+            "position": self.position,
+            "seconds": self.seconds,
+            "torch_rng": torch.get_rng_state(),
             "categories": self.train_set.categories,
         }
         tmp = self.ckpt_path.with_suffix(".tmp")
@@ -290,8 +301,18 @@ class Trainer:
         if self.rank != 0:
             return
         path = self.out / "log.csv"
-        fields = ["step", "epoch", "seconds", "lr", "sdf_loss", "cam_loss", "val_sdf_l1",
-                  "val_sign_acc", "val_d2d_px", "val_d3d"]
+        fields = [
+            "step",
+            "epoch",
+            "seconds",
+            "lr",
+            "sdf_loss",
+            "cam_loss",
+            "val_sdf_l1",
+            "val_sign_acc",
+            "val_d2d_px",
+            "val_d3d",
+        ]
         new = not path.exists()
         with open(path, "a", newline="") as f:
             w = csv.DictWriter(f, fields, extrasaction="ignore")
@@ -307,8 +328,9 @@ class Trainer:
         last_ckpt = time.perf_counter()
         running: dict[str, list] = {}
         if self.rank == 0:
-            print(f"train items {len(self.train_set)}, val items {len(self.val_set)}, "
-                  f"from step {self.step}", flush=True)
+            print(
+                f"train items {len(self.train_set)}, val items {len(self.val_set)}, from step {self.step}", flush=True
+            )
         try:
             while self.step < cfg.steps:
                 losses = self.train_step(self.next_batch())
@@ -317,11 +339,20 @@ class Trainer:
                 for k, v in losses.items():
                     running.setdefault(k, []).append(v)
                 if self.step % 50 == 0 and self.rank == 0:
-                    print(f"step {self.step} " + " ".join(f"{k} {np.mean(v):.4f}" for k, v in running.items())
-                          + f" {self.seconds / 60:.1f} min", flush=True)
+                    print(
+                        f"step {self.step} "
+                        + " ".join(f"{k} {np.mean(v):.4f}" for k, v in running.items())
+                        + f" {self.seconds / 60:.1f} min",
+                        flush=True,
+                    )
                 if self.step % cfg.val_every == 0 or self.step == cfg.steps:
-                    row = {"step": self.step, "epoch": self.epoch, "seconds": round(self.seconds, 1),
-                           "lr": self.lr_now(), **{k: float(np.mean(v)) for k, v in running.items()}}
+                    row = {
+                        "step": self.step,
+                        "epoch": self.epoch,
+                        "seconds": round(self.seconds, 1),
+                        "lr": self.lr_now(),
+                        **{k: float(np.mean(v)) for k, v in running.items()},
+                    }
                     if self.rank == 0:
                         row.update(self.validate())
                     running = {}
@@ -331,8 +362,9 @@ class Trainer:
                 if time.perf_counter() - last_ckpt > cfg.checkpoint_every_s:
                     self.checkpoint()
                     last_ckpt = time.perf_counter()
-                stop = self.stop_requested or bool(cfg.max_minutes and self.seconds - start_seconds
-                                                   > cfg.max_minutes * 60)
+                stop = self.stop_requested or bool(
+                    cfg.max_minutes and self.seconds - start_seconds > cfg.max_minutes * 60
+                )
                 if self.world > 1:  # all ranks stop after the same step (a lone one would hang a collective)
                     flag = torch.tensor([float(stop)])
                     torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
@@ -355,8 +387,9 @@ def plot_curves(csv_path: Path, png_path: Path) -> None:
     from PIL import Image, ImageDraw
 
     rows = list(csv.DictReader(open(csv_path)))
-    series = [k for k in ("sdf_loss", "cam_loss", "val_sdf_l1", "val_sign_acc", "val_d2d_px")
-              if any(r.get(k) for r in rows)]
+    series = [
+        k for k in ("sdf_loss", "cam_loss", "val_sdf_l1", "val_sign_acc", "val_d2d_px") if any(r.get(k) for r in rows)
+    ]
     if not rows or not series:
         return
     W, H, pad = 420, 220, 40
@@ -369,8 +402,10 @@ def plot_curves(csv_path: Path, png_path: Path) -> None:
         lo, hi = min(ys), max(ys) if max(ys) > min(ys) else min(ys) + 1e-9
         ox = i * W
         draw.rectangle([ox + pad, pad // 2, ox + W - 10, H - pad], outline="black")
-        line = [(ox + pad + (x - x0) / (x1 - x0) * (W - pad - 10),
-                 H - pad - (y - lo) / (hi - lo) * (H - 1.5 * pad)) for x, y in pts]
+        line = [
+            (ox + pad + (x - x0) / (x1 - x0) * (W - pad - 10), H - pad - (y - lo) / (hi - lo) * (H - 1.5 * pad))
+            for x, y in pts
+        ]
         if len(line) > 1:
             draw.line(line, fill=(200, 40, 40), width=2)
         draw.text((ox + pad, 2), f"{key}  last {ys[-1]:.4g}", fill="black")

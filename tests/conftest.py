@@ -25,8 +25,7 @@ def models(tmp_path_factory) -> dict[str, Path]:
     from export.analytic import make_analytic_model
 
     root = tmp_path_factory.mktemp("models")
-    return {shape: make_analytic_model(root / shape, shape)
-            for shape in ("sphere", "torus", "plate")}
+    return {shape: make_analytic_model(root / shape, shape) for shape in ("sphere", "torus", "plate")}
 
 
 def _disc_image(size=(200, 160)) -> Image.Image:
@@ -86,8 +85,15 @@ def disn_env() -> dict[str, str]:
 def run_disn_cmd(*args, input: bytes | None = None, cwd=None, timeout: float = 120):
     """``python -m disn_cli ARGS`` -> CompletedProcess with bytes stdout / stderr."""
     cmd = [sys.executable, "-m", "disn_cli", *map(str, args)]
-    return subprocess.run(cmd, input=input, capture_output=True, cwd=cwd, env=disn_env(),
-                          timeout=timeout, stdin=None if input is not None else subprocess.DEVNULL)
+    return subprocess.run(
+        cmd,
+        input=input,
+        capture_output=True,
+        cwd=cwd,
+        env=disn_env(),
+        timeout=timeout,
+        stdin=None if input is not None else subprocess.DEVNULL,
+    )
 
 
 @pytest.fixture(scope="session")

@@ -15,8 +15,9 @@ def tiny_dataset(tmp_path_factory) -> Path:
     from models.data import generate
 
     root = tmp_path_factory.mktemp("tiny_dataset")
-    generate(root, per_category=10, views=2, size_px=137, regime="easy", seed=0,
-             categories=TINY_CATEGORIES, jobs=2, aux=True)
+    generate(
+        root, per_category=10, views=2, size_px=137, regime="easy", seed=0, categories=TINY_CATEGORIES, jobs=2, aux=True
+    )
     return root
 
 
@@ -26,8 +27,27 @@ def tiny_checkpoint(tiny_dataset, tmp_path_factory) -> Path:
     from models.train import Trainer, parse_args
 
     out = tmp_path_factory.mktemp("tiny_run")
-    cfg = parse_args(["--data", str(tiny_dataset), "--out", str(out), "--preset", "tiny",
-                      "--steps", "2", "--batch", "4", "--points", "128", "--surface-points", "64",
-                      "--val-every", "2", "--val-items", "4"])
+    cfg = parse_args(
+        [
+            "--data",
+            str(tiny_dataset),
+            "--out",
+            str(out),
+            "--preset",
+            "tiny",
+            "--steps",
+            "2",
+            "--batch",
+            "4",
+            "--points",
+            "128",
+            "--surface-points",
+            "64",
+            "--val-every",
+            "2",
+            "--val-items",
+            "4",
+        ]
+    )
     Trainer(cfg).run()
     return out / "checkpoint.pt"

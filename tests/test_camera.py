@@ -54,16 +54,20 @@ def test_origin_projects_to_centre_and_up_is_up():
 
 
 def test_shift_moves_the_object_off_centre():
-    K, RT = camera.from_r2n2(0, 0, 0, 1.0, image_size=224, shift=np.array([0.0, 0.2, 0.0]),
-                             object_scale=cv.VIEW_SCALE)
+    K, RT = camera.from_r2n2(0, 0, 0, 1.0, image_size=224, shift=np.array([0.0, 0.2, 0.0]), object_scale=cv.VIEW_SCALE)
     uv = camera.project(np.zeros((1, 3)), K, RT)
     assert uv[0, 1] < 112 - 10  # shifted up
     assert uv[0, 0] == pytest.approx(112)
 
 
 @settings(max_examples=60, deadline=None)
-@given(az=st.floats(0, 360), el=st.floats(-60, 60), ratio=st.floats(0.5, 1.2),
-       inplane=st.floats(-30, 30), scale=st.sampled_from([1.0, 0.5]))
+@given(
+    az=st.floats(0, 360),
+    el=st.floats(-60, 60),
+    ratio=st.floats(0.5, 1.2),
+    inplane=st.floats(-30, 30),
+    scale=st.sampled_from([1.0, 0.5]),
+)
 def test_look_at_params_round_trip(az, el, ratio, inplane, scale):
     K, RT = camera.from_r2n2(az, el, inplane, ratio, object_scale=scale)
     p = camera.look_at_params(RT, scale)
@@ -74,8 +78,7 @@ def test_look_at_params_round_trip(az, el, ratio, inplane, scale):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.floats(0, 360), st.floats(0, 45),
-       st.floats(0.6, 1.0))
+@given(st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.floats(0, 360), st.floats(0, 45), st.floats(0.6, 1.0))
 def test_project_unproject_round_trip(point, az, el, ratio):
     K, RT = camera.from_r2n2(az, el, 0, ratio, object_scale=cv.VIEW_SCALE)
     p = np.array([point])

@@ -36,6 +36,7 @@ PLATE_VOLUME = float(np.prod(2 * np.asarray(SHAPES["plate"]["half_size"])))
 
 # ----------------------------------------------------------------------------------- helpers
 
+
 def lines(data: bytes) -> list[str]:
     return data.decode("utf-8", "replace").splitlines()
 
@@ -67,25 +68,31 @@ def assert_error(proc, code: int) -> str:
 
 def load_mesh(path_or_bytes, file_type: str | None = None, process: bool = True):
     if isinstance(path_or_bytes, bytes):
-        return trimesh.load(io.BytesIO(path_or_bytes), file_type=file_type, force="mesh",
-                            process=process)
+        return trimesh.load(io.BytesIO(path_or_bytes), file_type=file_type, force="mesh", process=process)
     return trimesh.load(path_or_bytes, force="mesh", process=process)
 
 
 def snapshot(folder: Path) -> dict[str, tuple[int, bytes]]:
-    return {f: ((folder / f).stat().st_mtime_ns, (folder / f).read_bytes())
-            for f in all_files(folder)}
+    return {f: ((folder / f).stat().st_mtime_ns, (folder / f).read_bytes()) for f in all_files(folder)}
 
 
 # ----------------------------------------------------------------------------------- basics
+
 
 def test_version_and_help(disn):
     for flag in ("--version", "-V"):
         proc = disn(flag)
         assert proc.returncode == 0
         assert proc.stdout.decode().strip() == f"disn {__version__}"
-    for args in (["--help"], ["-h"], ["reconstruct", "--help"], ["camera", "--help"],
-                 ["evaluate", "--help"], ["interpolate", "--help"], ["info", "--help"]):
+    for args in (
+        ["--help"],
+        ["-h"],
+        ["reconstruct", "--help"],
+        ["camera", "--help"],
+        ["evaluate", "--help"],
+        ["interpolate", "--help"],
+        ["info", "--help"],
+    ):
         proc = disn(*args)
         assert proc.returncode == 0, (args, proc.stderr)
         assert b"Usage" in proc.stdout, args
@@ -110,8 +117,10 @@ def test_numpy_huge_page_advice_is_off_unless_the_user_sets_it(preset):
     env.pop("NUMPY_MADVISE_HUGEPAGE", None)
     if preset is not None:
         env["NUMPY_MADVISE_HUGEPAGE"] = preset
-    code = ("import sys; from disn_cli.__main__ import main; main(['--help']); "
-            "import numpy._core.multiarray as m; print('advice', m._get_madvise_hugepage(), flush=True)")
+    code = (
+        "import sys; from disn_cli.__main__ import main; main(['--help']); "
+        "import numpy._core.multiarray as m; print('advice', m._get_madvise_hugepage(), flush=True)"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, env=env)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.decode().strip().splitlines()[-1] == ("advice True" if preset == "1" else "advice False")
@@ -141,11 +150,11 @@ def test_unknown_command_and_no_args(disn):
 
 # ----------------------------------------------------------------------------- reconstruct
 
+
 @pytest.mark.parametrize("ext", ["obj", "ply", "glb", "stl", "off"])
 def test_reconstruct_sphere_every_format(disn, models, images, tmp_path, ext):
     out = tmp_path / f"sphere.{ext}"
-    proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"],
-                "--resolution", RES)
+    proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"], "--resolution", RES)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == b""
     assert all_files(tmp_path) == [out.name]
@@ -165,8 +174,21 @@ def test_reconstruct_sphere_every_format(disn, models, images, tmp_path, ext):
 
 
 def test_reconstruct_rgba_and_jpeg(disn, models, images, tmp_path):
-    proc = disn("reconstruct", images["rgba_png"], images["disc_jpg"], "-o", tmp_path / "out",
-                "--format", "ply", "--model", models["sphere"], "--resolution", 32, "--json", "-q")
+    proc = disn(
+        "reconstruct",
+        images["rgba_png"],
+        images["disc_jpg"],
+        "-o",
+        tmp_path / "out",
+        "--format",
+        "ply",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--json",
+        "-q",
+    )
     assert proc.returncode == 0, proc.stderr
     assert all_files(tmp_path / "out") == ["disc.ply", "render.ply"]
     for name, rgb in (("render.ply", SQUARE_RGB), ("disc.ply", DISC_RGB)):
@@ -181,9 +203,20 @@ def test_octree_matches_dense(disn, models, images, tmp_path, shape, res, bound)
     recs = {}
     for mode in ("octree", "dense"):
         out = tmp_path / f"{mode}.ply"
-        proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models[shape],
-                    "--resolution", res, "--json", "--octree-bound", bound,
-                    *(["--dense"] if mode == "dense" else []))
+        proc = disn(
+            "reconstruct",
+            images["disc_png"],
+            "-o",
+            out,
+            "--model",
+            models[shape],
+            "--resolution",
+            res,
+            "--json",
+            "--octree-bound",
+            bound,
+            *(["--dense"] if mode == "dense" else []),
+        )
         assert proc.returncode == 0, proc.stderr
         (rec,) = json_lines(proc.stdout)
         recs[mode] = (rec, load_mesh(out))
@@ -196,8 +229,9 @@ def test_octree_matches_dense(disn, models, images, tmp_path, shape, res, bound)
     assert mo.volume == pytest.approx(md.volume, rel=1e-5)
     expected = {"sphere": SPHERE_VOLUME, "torus": TORUS_VOLUME, "plate": PLATE_VOLUME}[shape]
     assert mo.volume == pytest.approx(expected, rel=0.05)
-    cd = metrics.chamfer_distance(metrics.sample_surface(mo.vertices, mo.faces, 4000, 0),
-                                  metrics.sample_surface(md.vertices, md.faces, 4000, 0))
+    cd = metrics.chamfer_distance(
+        metrics.sample_surface(mo.vertices, mo.faces, 4000, 0), metrics.sample_surface(md.vertices, md.faces, 4000, 0)
+    )
     assert cd < 1e-6
     if shape == "plate":  # thin (0.024, ~1.5 cells at 128): kept in one piece, full extent
         extent = mo.bounds[1] - mo.bounds[0]
@@ -206,18 +240,21 @@ def test_octree_matches_dense(disn, models, images, tmp_path, shape, res, bound)
 
 
 def test_small_resolution_uses_a_smaller_base(disn, models, images, tmp_path):
-    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "s.obj", "--model",
-                models["sphere"], "--resolution", 16)
+    proc = disn(
+        "reconstruct", images["disc_png"], "-o", tmp_path / "s.obj", "--model", models["sphere"], "--resolution", 16
+    )
     assert proc.returncode == 0, proc.stderr
     assert load_mesh(tmp_path / "s.obj").is_watertight
 
 
 # ------------------------------------------------------------------------- stdin and stdout
 
+
 def test_stdin_to_stdout_ply(disn, models, images, tmp_path):
     data = images["disc_png"].read_bytes()
-    proc = disn("reconstruct", "-", "-o", "-", "--format", "ply", "--model", models["sphere"],
-                "--resolution", RES, input=data)
+    proc = disn(
+        "reconstruct", "-", "-o", "-", "--format", "ply", "--model", models["sphere"], "--resolution", RES, input=data
+    )
     assert proc.returncode == 0, proc.stderr
     assert b"error" not in proc.stderr
     assert proc.stdout.startswith(b"ply\n")
@@ -226,27 +263,53 @@ def test_stdin_to_stdout_ply(disn, models, images, tmp_path):
     assert abs(np.linalg.norm(m.vertices, axis=1) - SPHERE_R).max() < CELL
     # stdout holds the mesh and nothing else: the same bytes as the file
     out = tmp_path / "file.ply"
-    assert disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"],
-                "--resolution", RES).returncode == 0
+    assert (
+        disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"], "--resolution", RES).returncode
+        == 0
+    )
     assert proc.stdout == out.read_bytes()
 
 
 def test_stdout_needs_format(disn, models, images):
-    msg = assert_error(disn("reconstruct", images["disc_png"], "-o", "-", "--model",
-                            models["sphere"]), 2)
+    msg = assert_error(disn("reconstruct", images["disc_png"], "-o", "-", "--model", models["sphere"]), 2)
     assert "--format" in msg
-    assert_error(disn("reconstruct", images["disc_png"], "-o", "-", "--format", "ply", "--json",
-                      "--model", models["sphere"]), 2)
-    assert_error(disn("reconstruct", images["disc_png"], images["disc_jpg"], "-o", "-", "--format",
-                      "ply", "--model", models["sphere"]), 2)
+    assert_error(
+        disn("reconstruct", images["disc_png"], "-o", "-", "--format", "ply", "--json", "--model", models["sphere"]), 2
+    )
+    assert_error(
+        disn(
+            "reconstruct",
+            images["disc_png"],
+            images["disc_jpg"],
+            "-o",
+            "-",
+            "--format",
+            "ply",
+            "--model",
+            models["sphere"],
+        ),
+        2,
+    )
 
 
 # ----------------------------------------------------------------------------------- --json
 
+
 def test_json_one_line_per_input(disn, models, images, tmp_path):
     inputs = [images["disc_png"], images["triangle_png"], images["rgba_png"]]
-    proc = disn("reconstruct", *inputs, "-o", tmp_path / "out", "--model", models["sphere"],
-                "--resolution", 32, "--json", "--format", "obj")
+    proc = disn(
+        "reconstruct",
+        *inputs,
+        "-o",
+        tmp_path / "out",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--json",
+        "--format",
+        "obj",
+    )
     assert proc.returncode == 0, proc.stderr
     out_lines = lines(proc.stdout)
     assert len(out_lines) == len(inputs)
@@ -268,8 +331,7 @@ def test_json_one_line_per_input(disn, models, images, tmp_path):
 
 # ------------------------------------------------------------------------------ folder mode
 
-GOOD = {"top.png": "disc_png", "a/one.jpg": "disc_jpg", "a/b/two.png": "rgba_png",
-        "c/three.png": "triangle_png"}
+GOOD = {"top.png": "disc_png", "a/one.jpg": "disc_jpg", "a/b/two.png": "rgba_png", "c/three.png": "triangle_png"}
 
 
 def _make_tree(root: Path, images, with_bad: bool) -> Path:
@@ -286,8 +348,7 @@ def test_folder_mode(disn, models, images, tmp_path):
     src = _make_tree(tmp_path / "in", images, with_bad=True)
     out = tmp_path / "out"
     expected = sorted(str(Path(rel).with_suffix(".ply").as_posix()) for rel in GOOD)
-    args = ["reconstruct", src, "-o", out, "--format", "ply", "--model", models["sphere"],
-            "--resolution", 32]
+    args = ["reconstruct", src, "-o", out, "--format", "ply", "--model", models["sphere"], "--resolution", 32]
 
     proc = disn(*args, "--json")
     err = proc.stderr.decode()
@@ -317,8 +378,10 @@ def test_folder_mode(disn, models, images, tmp_path):
     assert proc.returncode == 1
     assert "Traceback" not in err
     for rel in expected:
-        assert any(ln.startswith("disn: error:") and rel in ln and "already exists" in ln
-                   for ln in err.splitlines()), (rel, err)
+        assert any(ln.startswith("disn: error:") and rel in ln and "already exists" in ln for ln in err.splitlines()), (
+            rel,
+            err,
+        )
     assert snapshot(out) == before
     assert not temp_files(out)
 
@@ -335,8 +398,22 @@ def test_jobs_2_same_bytes_as_jobs_1(disn, models, images, tmp_path):
     outs = {}
     for jobs in (1, 2):
         out = tmp_path / f"out{jobs}"
-        proc = disn("reconstruct", src, "-o", out, "--format", "ply", "--model", models["torus"],
-                    "--resolution", 48, "--jobs", jobs, "--json", "-q")
+        proc = disn(
+            "reconstruct",
+            src,
+            "-o",
+            out,
+            "--format",
+            "ply",
+            "--model",
+            models["torus"],
+            "--resolution",
+            48,
+            "--jobs",
+            jobs,
+            "--json",
+            "-q",
+        )
         assert proc.returncode == 0, proc.stderr
         assert len(json_lines(proc.stdout)) == len(GOOD)
         outs[jobs] = {f: (out / f).read_bytes() for f in all_files(out)}
@@ -346,9 +423,23 @@ def test_jobs_2_same_bytes_as_jobs_1(disn, models, images, tmp_path):
 
 def test_jobs_2_writes_previews_and_inputs(disn, models, images, tmp_path):
     src = _make_tree(tmp_path / "in", images, with_bad=False)
-    proc = disn("reconstruct", src, "-o", tmp_path / "out", "--model", models["sphere"],
-                "--resolution", 32, "--jobs", 2, "--preview", tmp_path / "prev", "--save-input",
-                tmp_path / "inputs", "-q")
+    proc = disn(
+        "reconstruct",
+        src,
+        "-o",
+        tmp_path / "out",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--jobs",
+        2,
+        "--preview",
+        tmp_path / "prev",
+        "--save-input",
+        tmp_path / "inputs",
+        "-q",
+    )
     assert proc.returncode == 0, proc.stderr
     stems = sorted(str(Path(rel).with_suffix("").as_posix()) for rel in GOOD)
     assert all_files(tmp_path / "prev") == [f"{s}_preview.png" for s in stems]
@@ -364,10 +455,26 @@ def test_sigterm_stops_cleanly(models, images, tmp_path):
     for i in range(6):
         shutil.copy(images["disc_png"], src / f"im{i}.png")
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "disn_cli", "reconstruct", str(src), "-o", str(out), "--format",
-           "ply", "--model", str(models["sphere"]), "--resolution", "224", "--dense", "-q"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, env=disn_env())
+    cmd = [
+        sys.executable,
+        "-m",
+        "disn_cli",
+        "reconstruct",
+        str(src),
+        "-o",
+        str(out),
+        "--format",
+        "ply",
+        "--model",
+        str(models["sphere"]),
+        "--resolution",
+        "224",
+        "--dense",
+        "-q",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, env=disn_env()
+    )
     try:
         deadline = time.monotonic() + 90
         while not list(out.glob("*.ply")) and proc.poll() is None and time.monotonic() < deadline:
@@ -390,8 +497,7 @@ def test_sigterm_stops_cleanly(models, images, tmp_path):
 
 def test_surface_through_grid_nodes(disn, models, images, tmp_path):
     out = tmp_path / "s.ply"
-    proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"],
-                "--resolution", 224)
+    proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"], "--resolution", 224)
     assert proc.returncode == 0, proc.stderr
     raw = load_mesh(out, process=False)
     assert raw.is_watertight
@@ -404,14 +510,16 @@ def test_same_input_twice_same_bytes(disn, models, images, tmp_path):
     data = []
     for i, extra in enumerate(([], [], ["--no-spin"])):
         out = tmp_path / f"run{i}.ply"
-        proc = disn("reconstruct", images["triangle_png"], "-o", out, "--model", models["torus"],
-                    "--resolution", RES, *extra)
+        proc = disn(
+            "reconstruct", images["triangle_png"], "-o", out, "--model", models["torus"], "--resolution", RES, *extra
+        )
         assert proc.returncode == 0, proc.stderr
         data.append(out.read_bytes())
     assert data[0] == data[1] == data[2]
 
 
 # ----------------------------------------------------------------------------------- errors
+
 
 def _corrupt_model(src: Path, dst: Path) -> Path:
     shutil.copytree(src, dst)
@@ -436,37 +544,48 @@ ERROR_CASES = {
     "not an image": (3, lambda im, mo, t: [im["text_png"], "-o", t / "out" / "a.obj"]),
     "truncated png": (3, lambda im, mo, t: [im["truncated_png"], "-o", t / "out" / "a.obj"]),
     "uniform image": (3, lambda im, mo, t: [im["blank_png"], "-o", t / "out" / "a.obj"]),
-    "missing mask": (3, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                           "--mask", t / "nomask.png"]),
-    "output under a file": (4, lambda im, mo, t: [im["disc_png"], "-o",
-                                                  t / "out" / "file.txt" / "a.obj"]),
-    "resolution 3": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                           "--resolution", 3]),
-    "resolution abc": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                             "--resolution", "abc"]),
-    "unknown option": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                             "--frobnicate"]),
+    "missing mask": (3, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--mask", t / "nomask.png"]),
+    "output under a file": (4, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "file.txt" / "a.obj"]),
+    "resolution 3": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--resolution", 3]),
+    "resolution abc": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--resolution", "abc"]),
+    "unknown option": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--frobnicate"]),
     "jobs 0": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--jobs", 0]),
     "unknown extension": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.xyz"]),
     "unknown format": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out", "--format", "xyz"]),
-    "format contradicts extension": (2, lambda im, mo, t: [im["disc_png"], "-o",
-                                                           t / "out" / "a.obj", "--format", "ply"]),
-    "views without multi-view model": (2, lambda im, mo, t: [im["disc_png"], "-o",
-                                                             t / "out" / "a.obj", "--views",
-                                                             im["disc_jpg"]]),
-    "unknown precision": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                                "--precision", "int4"]),
-    "int8 from a model without an int8 part": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                                                    "--precision", "int8"]),
-    "missing model dir": (5, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                                "--model", t / "no_model"]),
-    "corrupt model file": (5, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                                 "--model",
-                                                 _corrupt_model(mo["sphere"], t / "corrupt")]),
-    "incompatible conventions": (5, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj",
-                                                       "--model",
-                                                       _conventions_model(mo["sphere"],
-                                                                          t / "conv")]),
+    "format contradicts extension": (
+        2,
+        lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--format", "ply"],
+    ),
+    "views without multi-view model": (
+        2,
+        lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--views", im["disc_jpg"]],
+    ),
+    "unknown precision": (2, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--precision", "int4"]),
+    "int8 from a model without an int8 part": (
+        2,
+        lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--precision", "int8"],
+    ),
+    "missing model dir": (5, lambda im, mo, t: [im["disc_png"], "-o", t / "out" / "a.obj", "--model", t / "no_model"]),
+    "corrupt model file": (
+        5,
+        lambda im, mo, t: [
+            im["disc_png"],
+            "-o",
+            t / "out" / "a.obj",
+            "--model",
+            _corrupt_model(mo["sphere"], t / "corrupt"),
+        ],
+    ),
+    "incompatible conventions": (
+        5,
+        lambda im, mo, t: [
+            im["disc_png"],
+            "-o",
+            t / "out" / "a.obj",
+            "--model",
+            _conventions_model(mo["sphere"], t / "conv"),
+        ],
+    ),
 }
 
 
@@ -489,42 +608,51 @@ def test_errors(disn, models, images, tmp_path, case):
 
 def test_error_messages_name_the_problem(disn, models, images, tmp_path):
     m = models["sphere"]
-    assert "checksum" in assert_error(disn("reconstruct", images["disc_png"], "-o",
-                                           tmp_path / "a.obj", "--model",
-                                           _corrupt_model(m, tmp_path / "bad")), 5)
-    assert "conventions" in assert_error(disn("info", "--model",
-                                              _conventions_model(m, tmp_path / "conv")), 5)
-    assert "--resolution" in assert_error(disn("reconstruct", images["disc_png"], "-o",
-                                               tmp_path / "a.obj", "--resolution", "abc"), 2)
-    assert "nope.png" in assert_error(disn("reconstruct", tmp_path / "nope.png", "-o",
-                                           tmp_path / "a.obj", "--model", m), 3)
+    assert "checksum" in assert_error(
+        disn(
+            "reconstruct", images["disc_png"], "-o", tmp_path / "a.obj", "--model", _corrupt_model(m, tmp_path / "bad")
+        ),
+        5,
+    )
+    assert "conventions" in assert_error(disn("info", "--model", _conventions_model(m, tmp_path / "conv")), 5)
+    assert "--resolution" in assert_error(
+        disn("reconstruct", images["disc_png"], "-o", tmp_path / "a.obj", "--resolution", "abc"), 2
+    )
+    assert "nope.png" in assert_error(
+        disn("reconstruct", tmp_path / "nope.png", "-o", tmp_path / "a.obj", "--model", m), 3
+    )
 
 
 def test_existing_output_without_force(disn, models, images, tmp_path):
     out = tmp_path / "mesh.obj"
     out.write_bytes(b"precious\n")
     mtime = out.stat().st_mtime_ns
-    msg = assert_error(disn("reconstruct", images["disc_png"], "-o", out, "--model",
-                            models["sphere"], "--resolution", 32), 4)
+    msg = assert_error(
+        disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"], "--resolution", 32), 4
+    )
     assert "--force" in msg
     assert out.read_bytes() == b"precious\n" and out.stat().st_mtime_ns == mtime
     assert all_files(tmp_path) == ["mesh.obj"]
-    proc = disn("reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"],
-                "--resolution", 32, "--force")
+    proc = disn(
+        "reconstruct", images["disc_png"], "-o", out, "--model", models["sphere"], "--resolution", 32, "--force"
+    )
     assert proc.returncode == 0, proc.stderr
     assert load_mesh(out).is_watertight
     assert all_files(tmp_path) == ["mesh.obj"]
 
 
-@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
-                    reason="root writes into read-only folders")
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root writes into read-only folders")
 def test_unwritable_output_folder(disn, models, images, tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
     try:
-        msg = assert_error(disn("reconstruct", images["disc_png"], "-o", ro / "a.obj", "--model",
-                                models["sphere"], "--resolution", 32), 4)
+        msg = assert_error(
+            disn(
+                "reconstruct", images["disc_png"], "-o", ro / "a.obj", "--model", models["sphere"], "--resolution", 32
+            ),
+            4,
+        )
         assert "permission" in msg.lower()
         assert all_files(ro) == []
     finally:
@@ -532,19 +660,28 @@ def test_unwritable_output_folder(disn, models, images, tmp_path):
 
 
 def test_debug_shows_traceback(disn, models, images, tmp_path):
-    proc = disn("reconstruct", tmp_path / "nope.png", "-o", tmp_path / "a.obj", "--model",
-                models["sphere"], "--debug")
+    proc = disn("reconstruct", tmp_path / "nope.png", "-o", tmp_path / "a.obj", "--model", models["sphere"], "--debug")
     assert proc.returncode == 3
     assert b"Traceback" in proc.stderr
     assert b"disn: error:" in proc.stderr
-    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "a.obj", "--model",
-                models["sphere"], "--resolution", 3, "--debug")
+    proc = disn(
+        "reconstruct",
+        images["disc_png"],
+        "-o",
+        tmp_path / "a.obj",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        3,
+        "--debug",
+    )
     assert proc.returncode == 2
     assert b"Traceback" in proc.stderr
     assert not (tmp_path / "a.obj").exists()
 
 
 # ----------------------------------------------------------------------- the other commands
+
 
 def test_camera_command(disn, models, images):
     proc = disn("camera", images["disc_png"], "--model", models["sphere"])
@@ -556,8 +693,7 @@ def test_camera_command(disn, models, images):
     assert np.asarray(data["RT"]).shape == (3, 4)
     assert data["azimuth_deg"] == pytest.approx(CAMERA["azimuth_deg"], abs=1e-3)
     assert data["elevation_deg"] == pytest.approx(CAMERA["elevation_deg"], abs=1e-3)
-    assert data["distance"] == pytest.approx(CAMERA["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT,
-                                             abs=1e-4)
+    assert data["distance"] == pytest.approx(CAMERA["distance_ratio"] * cv.CAMERA_DISTANCE_UNIT, abs=1e-4)
     # from stdin too
     proc = disn("camera", "-", "--model", models["sphere"], input=images["disc_jpg"].read_bytes())
     assert proc.returncode == 0, proc.stderr
@@ -569,8 +705,12 @@ def test_evaluate_command(disn, models, images, tmp_path):
     paths = {}
     for shape in ("sphere", "torus"):
         paths[shape] = tmp_path / f"{shape}.obj"
-        assert disn("reconstruct", images["disc_png"], "-o", paths[shape], "--model",
-                    models[shape], "--resolution", 32).returncode == 0
+        assert (
+            disn(
+                "reconstruct", images["disc_png"], "-o", paths[shape], "--model", models[shape], "--resolution", 32
+            ).returncode
+            == 0
+        )
     proc = disn("evaluate", paths["sphere"], paths["sphere"])
     assert proc.returncode == 0, proc.stderr
     same = json.loads(proc.stdout)
@@ -585,19 +725,68 @@ def test_evaluate_command(disn, models, images, tmp_path):
 
 def test_interpolate_command(disn, models, images, tmp_path):
     out = tmp_path / "interp"
-    proc = disn("interpolate", images["disc_png"], images["triangle_png"], "--steps", 3, "-o", out,
-                "--model", models["sphere"], "--resolution", 32)
+    proc = disn(
+        "interpolate",
+        images["disc_png"],
+        images["triangle_png"],
+        "--steps",
+        3,
+        "-o",
+        out,
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+    )
     assert proc.returncode == 0, proc.stderr
     assert all_files(out) == ["interp_00.obj", "interp_01.obj", "interp_02.obj"]
     for f in all_files(out):
         assert load_mesh(out / f).is_watertight
-    assert_error(disn("interpolate", images["disc_png"], images["triangle_png"], "--steps", 1,
-                      "-o", out, "--model", models["sphere"]), 2)
+    assert_error(
+        disn(
+            "interpolate",
+            images["disc_png"],
+            images["triangle_png"],
+            "--steps",
+            1,
+            "-o",
+            out,
+            "--model",
+            models["sphere"],
+        ),
+        2,
+    )
     # existing outputs without --force; an output folder that is a file
-    assert_error(disn("interpolate", images["disc_png"], images["triangle_png"], "--steps", 3,
-                      "-o", out, "--model", models["sphere"], "--resolution", 32), 4)
-    assert_error(disn("interpolate", images["disc_png"], images["triangle_png"], "-o",
-                      out / "interp_00.obj", "--model", models["sphere"], "--resolution", 32), 4)
+    assert_error(
+        disn(
+            "interpolate",
+            images["disc_png"],
+            images["triangle_png"],
+            "--steps",
+            3,
+            "-o",
+            out,
+            "--model",
+            models["sphere"],
+            "--resolution",
+            32,
+        ),
+        4,
+    )
+    assert_error(
+        disn(
+            "interpolate",
+            images["disc_png"],
+            images["triangle_png"],
+            "-o",
+            out / "interp_00.obj",
+            "--model",
+            models["sphere"],
+            "--resolution",
+            32,
+        ),
+        4,
+    )
     assert all_files(out) == ["interp_00.obj", "interp_01.obj", "interp_02.obj"]
 
 
@@ -617,8 +806,18 @@ def test_info_command(disn, models):
 
 def test_preview(disn, models, images, tmp_path):
     preview = tmp_path / "preview.png"
-    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "mesh.ply", "--model",
-                models["sphere"], "--resolution", 32, "--preview", preview)
+    proc = disn(
+        "reconstruct",
+        images["disc_png"],
+        "-o",
+        tmp_path / "mesh.ply",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--preview",
+        preview,
+    )
     assert proc.returncode == 0, proc.stderr
     assert all_files(tmp_path) == ["mesh.ply", "preview.png"]
     with Image.open(preview) as im:
@@ -628,24 +827,46 @@ def test_preview(disn, models, images, tmp_path):
     panel = w // 4
     assert w == 4 * panel and panel >= 64 and h >= panel
     for i in range(4):  # each panel shows something (not only white)
-        part = sheet[h - panel:, i * panel:(i + 1) * panel]
+        part = sheet[h - panel :, i * panel : (i + 1) * panel]
         assert (part.min(axis=2) < 200).mean() > 0.05, i
-    msg = assert_error(disn("reconstruct", images["disc_png"], "-o", tmp_path / "m2.ply",
-                            "--model", models["sphere"], "--resolution", 32, "--preview",
-                            tmp_path / "nodir" / "p.png"), 4)
+    msg = assert_error(
+        disn(
+            "reconstruct",
+            images["disc_png"],
+            "-o",
+            tmp_path / "m2.ply",
+            "--model",
+            models["sphere"],
+            "--resolution",
+            32,
+            "--preview",
+            tmp_path / "nodir" / "p.png",
+        ),
+        4,
+    )
     assert "p.png" in msg
     assert all_files(tmp_path) == ["mesh.ply", "preview.png"]
 
 
 def test_camera_file(disn, models, images, tmp_path):
     w, h = Image.open(images["disc_png"]).size
-    K, RT = camera.from_r2n2(100.0, 20.0, 0.0, 0.9, image_size=max(w, h),
-                             object_scale=cv.VIEW_SCALE)
+    K, RT = camera.from_r2n2(100.0, 20.0, 0.0, 0.9, image_size=max(w, h), object_scale=cv.VIEW_SCALE)
     K[0, 2], K[1, 2] = w / 2, h / 2  # for the original (non-square) image
     cam_file = tmp_path / "cam.json"
     cam_file.write_text(json.dumps({"K": K.tolist(), "RT": RT.tolist()}))
-    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "m.obj", "--model",
-                models["sphere"], "--resolution", 32, "--camera", cam_file, "--json")
+    proc = disn(
+        "reconstruct",
+        images["disc_png"],
+        "-o",
+        tmp_path / "m.obj",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--camera",
+        cam_file,
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     (rec,) = json_lines(proc.stdout)
     assert rec["camera"]["source"] == "file"
@@ -655,14 +876,26 @@ def test_camera_file(disn, models, images, tmp_path):
     assert np.allclose(rec["camera"]["K"], cv.intrinsics(cv.IMAGE_SIZE_PX), atol=1e-6)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    assert_error(disn("reconstruct", images["disc_png"], "-o", tmp_path / "m2.obj", "--model",
-                      models["sphere"], "--camera", bad), 3)
+    assert_error(
+        disn(
+            "reconstruct", images["disc_png"], "-o", tmp_path / "m2.obj", "--model", models["sphere"], "--camera", bad
+        ),
+        3,
+    )
     assert not (tmp_path / "m2.obj").exists()
 
 
 def test_unknown_octree_bound_is_a_usage_error(disn, models, images, tmp_path):
-    proc = disn("reconstruct", images["disc_png"], "-o", tmp_path / "m.ply", "--model",
-                models["sphere"], "--octree-bound", "exact")
+    proc = disn(
+        "reconstruct",
+        images["disc_png"],
+        "-o",
+        tmp_path / "m.ply",
+        "--model",
+        models["sphere"],
+        "--octree-bound",
+        "exact",
+    )
     assert "--octree-bound" in assert_error(proc, 2)
     assert not (tmp_path / "m.ply").exists()
 
@@ -670,14 +903,25 @@ def test_unknown_octree_bound_is_a_usage_error(disn, models, images, tmp_path):
 def test_base_resolution_floor_depends_on_the_bound(disn, models, images, tmp_path):
     """The local bound needs a base of at least 8 cells (a base of 4 lost a whole small sphere);
     the lipschitz bound, proved for any base, still takes 4."""
-    args = ("reconstruct", images["disc_png"], "-o", tmp_path / "m.ply", "--model", models["sphere"],
-            "--resolution", 32, "--base-resolution", 4)
+    args = (
+        "reconstruct",
+        images["disc_png"],
+        "-o",
+        tmp_path / "m.ply",
+        "--model",
+        models["sphere"],
+        "--resolution",
+        32,
+        "--base-resolution",
+        4,
+    )
     assert "between 8 and --resolution" in assert_error(disn(*args), 2)
     assert not (tmp_path / "m.ply").exists()
     assert disn(*args, "--octree-bound", "lipschitz").returncode == 0
 
 
 # ----------------------------------------------------------------------------------- no torch
+
 
 def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path):
     """Start-up budget: trimesh (~0.4 s to import) is for GLB only, scipy.ndimage (~0.16 s) for
@@ -687,13 +931,12 @@ def test_ply_from_an_alpha_image_skips_the_slow_imports(models, images, tmp_path
     code = textwrap.dedent(f"""
         import sys
         import disn_cli.app
-        rc = disn_cli.app.run(['reconstruct', {str(images['rgba_png'])!r}, '-o', {str(out)!r},
-                               '--model', {str(models['sphere'])!r}, '--resolution', '32', '-q'])
+        rc = disn_cli.app.run(['reconstruct', {str(images["rgba_png"])!r}, '-o', {str(out)!r},
+                               '--model', {str(models["sphere"])!r}, '--resolution', '32', '-q'])
         assert rc == 0, rc
         print(sorted(m for m in ('trimesh', 'scipy.ndimage', 'scipy.sparse') if m in sys.modules))
     """)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
-                          env=disn_env(), cwd=REPO)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, env=disn_env(), cwd=REPO)
     assert proc.returncode == 0, proc.stderr.decode()
     assert proc.stdout.decode().split() == ["[]"]
     assert trimesh.load(out, process=False).is_watertight
@@ -707,16 +950,15 @@ def test_runtime_never_imports_torch(models, images, tmp_path):
         import disn_cli.octree, disn_cli.image, disn_cli.metrics, disn_cli.preview
         assert 'torch' not in sys.modules, 'torch imported'
         assert 'onnx' not in sys.modules, 'onnx imported'
-        rc = disn_cli.app.run(['reconstruct', {str(images['disc_png'])!r}, '-o', {str(out)!r},
-                               '--model', {str(models['sphere'])!r}, '--resolution', '32',
-                               '--preview', {str(tmp_path / 'p.png')!r}, '-q'])
+        rc = disn_cli.app.run(['reconstruct', {str(images["disc_png"])!r}, '-o', {str(out)!r},
+                               '--model', {str(models["sphere"])!r}, '--resolution', '32',
+                               '--preview', {str(tmp_path / "p.png")!r}, '-q'])
         assert rc == 0, rc
         assert 'torch' not in sys.modules, 'torch imported by a reconstruction'
         assert 'onnx' not in sys.modules, 'onnx imported by a reconstruction'
         print('ok')
     """)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
-                          env=disn_env(), cwd=REPO)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, env=disn_env(), cwd=REPO)
     assert proc.returncode == 0, proc.stderr.decode()
     assert proc.stdout.decode().strip() == "ok"
     assert load_mesh(out).is_watertight

@@ -38,8 +38,16 @@ def test_layout_and_splits(tiny_dataset):  # noqa: F811
     for sid in splits["test"]:
         assert split_of(int(sid.rsplit("_", 1)[1])) == "test"
     shape = tiny_dataset / splits["train"][0]
-    for f in ("mesh.ply", "samples.npz", "eval.npz", "views.json", "views/00.png",
-              "views/00_depth.png", "views/00_normal.png", "views/00_albedo.png"):
+    for f in (
+        "mesh.ply",
+        "samples.npz",
+        "eval.npz",
+        "views.json",
+        "views/00.png",
+        "views/00_depth.png",
+        "views/00_normal.png",
+        "views/00_albedo.png",
+    ):
         assert (shape / f).is_file(), f
     assert not list(tiny_dataset.glob("*/.*tmp*"))
     assert {p.name for p in tiny_dataset.iterdir() if p.is_dir()} == set(TINY_CATEGORIES)
@@ -125,17 +133,18 @@ def test_sample_bands_are_stratified():
 
 
 def test_generation_is_deterministic_and_resumes(tmp_path, tiny_dataset):  # noqa: F811
-    generate(tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3,
-             categories=["lamp"], jobs=1, aux=False)
+    generate(
+        tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3, categories=["lamp"], jobs=1, aux=False
+    )
     shape = tmp_path / "lamp" / "lamp_00003"
     first = (shape / "views.json").read_text()
     mtime = (shape / "views.json").stat().st_mtime_ns
-    generate(tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3,
-             categories=["lamp"], jobs=1, aux=False)
+    generate(
+        tmp_path, per_category=1, views=2, size_px=64, regime="hard", seed=3, categories=["lamp"], jobs=1, aux=False
+    )
     assert (shape / "views.json").stat().st_mtime_ns == mtime  # finished shapes are skipped
     other = tmp_path / "again"
-    generate(other, per_category=1, views=2, size_px=64, regime="hard", seed=3,
-             categories=["lamp"], jobs=1, aux=False)
+    generate(other, per_category=1, views=2, size_px=64, regime="hard", seed=3, categories=["lamp"], jobs=1, aux=False)
     assert (other / "lamp" / "lamp_00003" / "views.json").read_text() == first
     records = json.loads(first)["views"]
     assert any(np.abs(r["shift"]).max() > 0 for r in records)  # the hard regime shifts

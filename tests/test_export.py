@@ -29,8 +29,15 @@ def test_files_metadata_and_manifest(exported):
         model = onnx.load(str(exported / name))
         assert model.opset_import[0].version >= 17
         meta = {p.key: p.value for p in model.metadata_props}
-        for key in ("conventions_version", "image_size_px", "intrinsics", "normalisation",
-                    "iso_offset", "config_hash", "model_version"):
+        for key in (
+            "conventions_version",
+            "image_size_px",
+            "intrinsics",
+            "normalisation",
+            "iso_offset",
+            "config_hash",
+            "model_version",
+        ):
             assert key in meta, (name, key)
         assert meta["conventions_version"] == cv.CONVENTIONS_VERSION
         assert np.allclose(json.loads(meta["intrinsics"]), cv.intrinsics(137))
@@ -54,8 +61,12 @@ def test_onnxruntime_matches_torch(exported, tiny_checkpoint, tiny_dataset):  # 
         RT_torch = pose_ref(t_img)[0].numpy()
         assert np.abs(RT - RT_torch).max() <= 1e-5
         sdf = model.sdf(points, model.K, RT, model.encode(image))
-        ref = sdf_ref(t_img, torch.tensor(model.K, dtype=torch.float32)[None],
-                      torch.tensor(RT, dtype=torch.float32)[None], torch.from_numpy(points)).numpy()
+        ref = sdf_ref(
+            t_img,
+            torch.tensor(model.K, dtype=torch.float32)[None],
+            torch.tensor(RT, dtype=torch.float32)[None],
+            torch.from_numpy(points),
+        ).numpy()
         assert np.abs(sdf - ref).max() <= 1e-4
 
 
@@ -117,8 +128,20 @@ def test_point_part_takes_any_batch_size(exported):
 def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F811
     from models.evaluate import main as evaluate_main
 
-    code = evaluate_main(["--data", str(tiny_dataset), "--split", "test", "--model", str(exported),
-                          "--out", str(tmp_path), "--resolution", "32"])
+    code = evaluate_main(
+        [
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "test",
+            "--model",
+            str(exported),
+            "--out",
+            str(tmp_path),
+            "--resolution",
+            "32",
+        ]
+    )
     assert code == 0
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["meta"]["shapes"] == 2 and len(results["rows"]) == 2
@@ -153,8 +176,14 @@ def test_point_part_matches_plain_form_for_every_variant(variant, raw, merge, tm
     with torch.no_grad():
         feats = SDFImagePart(net, raw, merge)(image)
         names = ["points", "K", "RT", "global_term"] + [f"map{i}" for i in range(5)]
-        _export(SDFPointPart(net, raw, merge), (points, K, RT, *feats), tmp_path / "p.onnx", names, ["sdf"],
-                {"points": {0: "n"}, "sdf": {0: "n"}})
+        _export(
+            SDFPointPart(net, raw, merge),
+            (points, K, RT, *feats),
+            tmp_path / "p.onnx",
+            names,
+            ["sdf"],
+            {"points": {0: "n"}, "sdf": {0: "n"}},
+        )
         ref = SDFNet.to_sdf(net(image, K, RT, points[None], fast=False), variant)[0].numpy()
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
     feeds = dict(zip(names, [points.numpy(), K.numpy(), RT.numpy(), *[f.numpy() for f in feats]]))
@@ -191,8 +220,7 @@ def test_lattice_tables_and_interpolation_matrices():
     from models.networks import EncoderConfig, SDFConfig, SDFNet
 
     enc = EncoderConfig(width=0.125, input_size_px=137, global_dim=32, global_pool_px=2)
-    part = SDFPointPart(SDFNet(SDFConfig(encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))),
-                        merge="lattice")
+    part = SDFPointPart(SDFNet(SDFConfig(encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))), merge="lattice")
     assert part.merged == (1, 2, 3, 4) and part.lattice_cells == 272
     rng = np.random.default_rng(0)
     g = np.concatenate([rng.uniform(-1, 1, 2000), pos, np.nextafter(pos, -2), np.nextafter(pos, 2)])
@@ -219,8 +247,11 @@ def test_pose_from_another_run_and_weights_only_checkpoint(tiny_checkpoint, tmp_
     from models.train import load_checkpoint
 
     state = load_checkpoint(tiny_checkpoint)
-    other = {**state, "step": state["step"] + 999,
-             "pose_state": {k: v + 0.01 if v.is_floating_point() else v for k, v in state["pose_state"].items()}}
+    other = {
+        **state,
+        "step": state["step"] + 999,
+        "pose_state": {k: v + 0.01 if v.is_floating_point() else v for k, v in state["pose_state"].items()},
+    }
     pose_path = tmp_path / "pose_run.pt"
     torch.save(other, pose_path)
 

@@ -294,9 +294,7 @@ def test_decompression_bomb_rejected_before_decoding(tmp_path: Path, w: int, h: 
     assert im.is_image_file(p)
 
 
-@pytest.mark.parametrize(
-    "colour", [(255, 255, 255), (0, 0, 0), (90, 140, 200)], ids=["white", "black", "blue"]
-)
+@pytest.mark.parametrize("colour", [(255, 255, 255), (0, 0, 0), (90, 140, 200)], ids=["white", "black", "blue"])
 def test_uniform_images_have_no_object(tmp_path: Path, colour: tuple[int, int, int]) -> None:
     p = tmp_path / "plain.jpg"
     Image.new("RGB", (64, 48), colour).save(p)

@@ -94,12 +94,10 @@ def _write_fake_r2n2(mesh: trimesh.Trimesh, folder: Path) -> None:
     folder.mkdir(parents=True)
     renderer = Renderer(mesh)
     for i, (az, el, inplane, ratio, _) in enumerate(ROWS):
-        K, RT = camera.from_r2n2(az, el, inplane, ratio, image_size=cv.IMAGE_SIZE_PX,
-                                 object_scale=1.0)
+        K, RT = camera.from_r2n2(az, el, inplane, ratio, image_size=cv.IMAGE_SIZE_PX, object_scale=1.0)
         images = renderer.render(K, RT, cv.IMAGE_SIZE_PX, Lighting.default())
         Image.fromarray(images["rgba"]).save(folder / f"{i:02d}.png")
-    (folder / "rendering_metadata.txt").write_text(
-        "".join(" ".join(str(x) for x in row) + "\n" for row in ROWS))
+    (folder / "rendering_metadata.txt").write_text("".join(" ".join(str(x) for x in row) + "\n" for row in ROWS))
 
 
 @pytest.fixture(scope="module")
@@ -128,9 +126,22 @@ def imported(shapenet):
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        rc = data.main(["import-shapenet", str(shapenet["sn"]), "--renderings",
-                        str(shapenet["r2n2"]), "--out", str(shapenet["out"]), "--views", "3",
-                        "--size", "64", "--jobs", "2"])
+        rc = data.main(
+            [
+                "import-shapenet",
+                str(shapenet["sn"]),
+                "--renderings",
+                str(shapenet["r2n2"]),
+                "--out",
+                str(shapenet["out"]),
+                "--views",
+                "3",
+                "--size",
+                "64",
+                "--jobs",
+                "2",
+            ]
+        )
     return rc, err.getvalue()
 
 
@@ -155,8 +166,18 @@ def test_shapenet_layout_and_splits(shapenet, imported):
         records = json.loads((shape_dir / "views.json").read_text())["views"]
         assert len(records) == 3
         for r in records:
-            for key in ("azimuth_deg", "elevation_deg", "inplane_deg", "distance_ratio", "shift",
-                        "files", "image_size", "object_scale", "K", "RT"):
+            for key in (
+                "azimuth_deg",
+                "elevation_deg",
+                "inplane_deg",
+                "distance_ratio",
+                "shift",
+                "files",
+                "image_size",
+                "object_scale",
+                "K",
+                "RT",
+            ):
                 assert key in r
             for f in r["files"].values():
                 assert (shape_dir / f).is_file()
@@ -199,13 +220,19 @@ def test_shapenet_cameras_follow_the_normalised_mesh(shapenet, imported):
             assert np.allclose(K, K_raw)
             # the same camera point for a raw point and its normalised image
             p_raw = raw.vertices
-            assert np.allclose(camera.to_camera((p_raw - centre) * scale, RT),
-                               camera.to_camera(p_raw, RT_raw), atol=1e-6)
+            assert np.allclose(
+                camera.to_camera((p_raw - centre) * scale, RT), camera.to_camera(p_raw, RT_raw), atol=1e-6
+            )
             # the stored parameters reproduce RT through from_r2n2
-            _, RT_again = camera.from_r2n2(r["azimuth_deg"], r["elevation_deg"], r["inplane_deg"],
-                                           r["distance_ratio"], image_size=r["image_size"],
-                                           shift=np.array(r["shift"]),
-                                           object_scale=r["object_scale"])
+            _, RT_again = camera.from_r2n2(
+                r["azimuth_deg"],
+                r["elevation_deg"],
+                r["inplane_deg"],
+                r["distance_ratio"],
+                image_size=r["image_size"],
+                shift=np.array(r["shift"]),
+                object_scale=r["object_scale"],
+            )
             assert np.allclose(RT_again, RT, atol=1e-12)
             assert r["object_scale"] == pytest.approx(1.0 / scale)
             alpha = _alpha(shape_dir / r["files"]["rgba"])
@@ -252,9 +279,24 @@ def test_shapenet_sdf_signs_match_containment(shapenet, imported):
 
 
 def test_shapenet_rerun_skips_done_shapes(shapenet, imported, capsys):
-    rc, out, err = _run(["import-shapenet", str(shapenet["sn"]), "--renderings",
-                         str(shapenet["r2n2"]), "--out", str(shapenet["out"]), "--views", "3",
-                         "--size", "64", "--categories", "chair", "02958343"], capsys)
+    rc, out, err = _run(
+        [
+            "import-shapenet",
+            str(shapenet["sn"]),
+            "--renderings",
+            str(shapenet["r2n2"]),
+            "--out",
+            str(shapenet["out"]),
+            "--views",
+            "3",
+            "--size",
+            "64",
+            "--categories",
+            "chair",
+            "02958343",
+        ],
+        capsys,
+    )
     assert rc == 0
     n = len(shapenet["meshes"])
     assert f"imported 0, already present {n}, skipped 1, failed 0" in out
@@ -288,8 +330,7 @@ def test_import_real_meshes(tmp_path, capsys):
     y_up.mkdir(parents=True)
     z_up.mkdir(parents=True)
     # links, not copies: the files are read in place
-    for src in (MESHES / "odedstein" / "cube" / "cube.obj",
-                MESHES / "polyhaven_cc0" / "painted_wooden_stool_1k.gltf"):
+    for src in (MESHES / "odedstein" / "cube" / "cube.obj", MESHES / "polyhaven_cc0" / "painted_wooden_stool_1k.gltf"):
         (y_up / src.name).symlink_to(src)
     (z_up / "airplane.ply").symlink_to(MESHES / "pyvista" / "airplane.ply")
     common = ["--out", str(out), "--views", "2", "--size", "64"]
@@ -329,8 +370,9 @@ def test_broken_meshes_are_skipped(tmp_path, capsys):
     (bad / "nan.obj").write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")
     trimesh.creation.box(extents=(1.0, 0.5, 0.3)).export(bad / "good box.stl")
     out = tmp_path / "out"
-    rc, text, err = _run(["import-meshes", str(tmp_path / "in"), "--out", str(out),
-                          "--views", "1", "--size", "48"], capsys)
+    rc, text, err = _run(
+        ["import-meshes", str(tmp_path / "in"), "--out", str(out), "--views", "1", "--size", "48"], capsys
+    )
     assert rc == 0
     assert "imported 1, already present 0, skipped 4, failed 0" in text
     for name in ("garbage.obj", "empty.ply", "flat.obj", "nan.obj"):
@@ -340,8 +382,9 @@ def test_broken_meshes_are_skipped(tmp_path, capsys):
     assert not _hidden_entries(out)
     # only bad input: nothing to train on -> non-zero exit status
     (bad / "good box.stl").unlink()
-    rc, text, err = _run(["import-meshes", str(bad), "--out", str(tmp_path / "out2"),
-                          "--views", "1", "--size", "48"], capsys)
+    rc, text, err = _run(
+        ["import-meshes", str(bad), "--out", str(tmp_path / "out2"), "--views", "1", "--size", "48"], capsys
+    )
     assert rc == 1 and "skipped 4" in text
     assert not [p for p in (tmp_path / "out2").iterdir() if p.is_dir()]
 
@@ -352,8 +395,12 @@ def test_broken_meshes_are_skipped(tmp_path, capsys):
 
 def test_ids_are_sanitised_unique_and_split_by_crc32(tmp_path):
     root = tmp_path / "meshes"
-    files = [root / "chairs" / "My Chair (v2).obj", root / "chairs" / "a" / "x.obj",
-             root / "chairs" / "b" / "x.obj", root / "tables" / "x.ply"]
+    files = [
+        root / "chairs" / "My Chair (v2).obj",
+        root / "chairs" / "a" / "x.obj",
+        root / "chairs" / "b" / "x.obj",
+        root / "tables" / "x.ply",
+    ]
     ids = importers.assign_shape_ids(files, root, None)
     assert ids[0].startswith("chairs/My_Chair_v2_")
     assert ids[1].split("/")[0] == "a" and ids[2].split("/")[0] == "b"  # parent folder names
@@ -381,10 +428,10 @@ def test_texture_and_vertex_colours_become_face_colours(tmp_path):
     texture = np.zeros((8, 8, 3), np.uint8)
     texture[:, :4] = (255, 0, 0)
     texture[:, 4:] = (0, 0, 255)
-    material = trimesh.visual.material.SimpleMaterial(image=Image.fromarray(texture),
-                                                  diffuse=[255, 255, 255, 255])
-    mesh = trimesh.Trimesh(vertices, faces, process=False,
-                           visual=trimesh.visual.TextureVisuals(uv=uv, material=material))
+    material = trimesh.visual.material.SimpleMaterial(image=Image.fromarray(texture), diffuse=[255, 255, 255, 255])
+    mesh = trimesh.Trimesh(
+        vertices, faces, process=False, visual=trimesh.visual.TextureVisuals(uv=uv, material=material)
+    )
     mesh.export(tmp_path / "tex.glb")
     colors = importers.load_mesh(tmp_path / "tex.glb").visual.face_colors
     assert colors[0, :3].tolist() == [255, 0, 0] and colors[1, :3].tolist() == [0, 0, 255]
@@ -414,6 +461,5 @@ def test_z_up_rotation_and_sdf_method(tmp_path):
     open_box = trimesh.creation.box()
     open_box.update_faces(np.arange(10))
     assert importers.normalise(open_box)[3] == "soup"
-    two = trimesh.util.concatenate([trimesh.creation.box(),
-                                    trimesh.creation.box().apply_translation([0.5, 0, 0])])
+    two = trimesh.util.concatenate([trimesh.creation.box(), trimesh.creation.box().apply_translation([0.5, 0, 0])])
     assert importers.normalise(two)[3] == "soup"

@@ -36,9 +36,7 @@ def coords(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def sphere_grid(n: int, radius: float = 0.6, centre=(0.0, 0.0, 0.0)) -> np.ndarray:
     x, y, z = coords(n)
     c = centre
-    return (np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - radius).astype(
-        np.float32
-    )
+    return (np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - radius).astype(np.float32)
 
 
 def box_grid(n: int, half_extents) -> np.ndarray:
@@ -296,10 +294,7 @@ def test_color_sampling_is_bilinear_at_pixel_centres(sphere128):
     expected = np.clip(uv, 0.5, w - 0.5) / w * 255
     assert np.abs(m.vertex_colors[:, :2] - expected).max() <= 0.51
     # +Y (up) is at the top of the image
-    assert (
-        m.vertex_colors[np.argmax(m.vertices[:, 1]), 1]
-        < m.vertex_colors[np.argmin(m.vertices[:, 1]), 1]
-    )
+    assert m.vertex_colors[np.argmax(m.vertices[:, 1]), 1] < m.vertex_colors[np.argmin(m.vertices[:, 1]), 1]
     # uint8 images work too, and points projecting outside are clamped to the border
     far = M.Mesh(np.array([[0, 0, 50.0], [0, 0, -50.0], [0, 0, 0]]), np.array([[0, 1, 2]]))
     img8 = np.zeros((4, 4, 3), dtype=np.uint8)
@@ -402,12 +397,8 @@ def test_obj_numbers_are_exact_enough(scale):
     faces[0] = (0, 1, 499)
     m = M.Mesh(v, faces)
     text = M.mesh_bytes(m, "obj").decode("ascii")
-    verts = np.array(
-        [line.split()[1:] for line in text.splitlines() if line.startswith("v ")], dtype=float
-    )
-    fcs = np.array(
-        [line.split()[1:] for line in text.splitlines() if line.startswith("f ")], dtype=int
-    )
+    verts = np.array([line.split()[1:] for line in text.splitlines() if line.startswith("v ")], dtype=float)
+    fcs = np.array([line.split()[1:] for line in text.splitlines() if line.startswith("f ")], dtype=int)
     np.testing.assert_allclose(verts, m.vertices, rtol=0, atol=1e-7 * scale)
     np.testing.assert_array_equal(fcs - 1, m.faces)
     assert "-0.0 " not in text and "--" not in text
@@ -425,8 +416,14 @@ def test_text_numbers_match_python_formatting():
     count d the OBJ writer uses, whole parts below and above 100 included."""
     rng = np.random.default_rng(7)
     for top in [0, 9, 999, 1000, 10**6, 2**31 - 1, 2**31 + 5, 10**13]:
-        q = np.concatenate([rng.integers(0, top + 1, 3000), [0, top],
-                            [min(top, 10**k) for k in range(14)], [min(top, 10**k - 1) for k in range(1, 14)]])
+        q = np.concatenate(
+            [
+                rng.integers(0, top + 1, 3000),
+                [0, top],
+                [min(top, 10**k) for k in range(14)],
+                [min(top, 10**k - 1) for k in range(1, 14)],
+            ]
+        )
         assert M._rows(len(q), M._int_words(q, "\n")) == "".join(f"{v}\n" for v in q).encode()
     for decimals in range(1, 16):
         x = rng.normal(size=2000) * rng.choice([1e-6, 1e-2, 1.0, 50.0, 150.0, 1e4], 2000)
@@ -528,9 +525,7 @@ except OutputError as e:
 sys.exit(1)
 """
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONDONTWRITEBYTECODE="1")
-    done = subprocess.run(
-        [sys.executable, "-c", script], cwd=REPO, env=env, capture_output=True, text=True
-    )
+    done = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "big.obj: file too large" in done.stdout
     assert len(done.stdout.strip().splitlines()) == 1

@@ -242,9 +242,7 @@ def test_voxelize_grid_aligned_box_exact(robust):
     assert occ.sum() == 20 * 40 * 60
     np.testing.assert_array_equal(occ, expected)
     # face orientation does not matter (parity)
-    np.testing.assert_array_equal(
-        occ, M.voxelize(box.vertices, box.faces[:, ::-1], 120, 1.2, robust=robust)
-    )
+    np.testing.assert_array_equal(occ, M.voxelize(box.vertices, box.faces[:, ::-1], 120, 1.2, robust=robust))
 
 
 def test_voxelize_volumes_at_default_resolution():

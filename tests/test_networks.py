@@ -70,8 +70,9 @@ def test_multiview_with_one_view_equals_single_view():
         single = net(images, K, RT, points, fast=False)
         multi = net.forward_multiview(images[:, None], K[:, None], RT[:, None], points)
         assert torch.allclose(single, multi, atol=1e-6)
-        two = net.forward_multiview(torch.stack([images, images.flip(-1)], 1),
-                                    torch.stack([K, K], 1), torch.stack([RT, RT], 1), points)
+        two = net.forward_multiview(
+            torch.stack([images, images.flip(-1)], 1), torch.stack([K, K], 1), torch.stack([RT, RT], 1), points
+        )
         assert two.shape == single.shape
 
 

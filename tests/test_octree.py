@@ -42,11 +42,13 @@ def node(i: int) -> float:
 # ----------------------------------------------------------------------------- analytic fields
 # All take (N, 3) float32 object-frame points and return (N,) float32, negative inside.
 
+
 def sphere(centre=(0.0, 0.0, 0.0), radius=0.5):
     c = np.asarray(centre, dtype=np.float64)
 
     def f(p):
         return (np.linalg.norm(p - c, axis=1) - radius).astype(np.float32)
+
     return f
 
 
@@ -58,6 +60,7 @@ def box(centre, half_extents):
         q = np.abs(p - c) - b
         outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
         return (outside + np.minimum(q.max(axis=1), 0.0)).astype(np.float32)
+
     return f
 
 
@@ -69,6 +72,7 @@ def torus(major=0.5, minor=0.15, tilt_deg=25.0):
         q = p @ rot.T
         ring = np.hypot(q[:, 0], q[:, 2]) - major
         return (np.hypot(ring, q[:, 1]) - minor).astype(np.float32)
+
     return f
 
 
@@ -79,18 +83,21 @@ def capsule(a, b, radius):
     def f(p):
         t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
         return (np.linalg.norm(p - a - t[:, None] * ab, axis=1) - radius).astype(np.float32)
+
     return f
 
 
 def union(*fields):
     def f(p):
         return np.minimum.reduce([g(p) for g in fields]).astype(np.float32)
+
     return f
 
 
 def scaled(field, k):
     def f(p):
         return (k * field(p)).astype(np.float32)
+
     return f
 
 
@@ -111,13 +118,18 @@ SHAPES = {
     "big_and_tiny_sphere": union(sphere((-0.2, 0.0, 0.0), 0.45), sphere(COARSE_CENTRE, 0.8 * H)),
 }
 EXPECTED_COMPONENTS = {
-    "sphere": 1, "thin_plate": 1, "torus": 1, "thin_rod": 1, "slanted_rod": 1,
+    "sphere": 1,
+    "thin_plate": 1,
+    "torus": 1,
+    "thin_rod": 1,
+    "slanted_rod": 1,
     "big_and_tiny_sphere": 2,
 }
 THIN = ("thin_plate", "thin_rod", "slanted_rod", "big_and_tiny_sphere")
 
 
 # ----------------------------------------------------------------------------- helpers
+
 
 def mesh(grid: np.ndarray, level: float = 0.0):
     verts, faces, _, _ = marching_cubes(grid, level)
@@ -176,6 +188,7 @@ def octree_grids():
 
 # ----------------------------------------------------------------------------- layout
 
+
 def test_level_resolutions():
     assert level_resolutions(256, 32) == [32, 64, 128, 256]
     assert level_resolutions(128) == [16, 32, 64, 128]  # the default base
@@ -197,18 +210,19 @@ def test_dense_layout_is_the_conventions_grid():
     expected = f(np.stack([x, y, z], axis=-1).reshape(-1, 3)).reshape(21, 21, 21)
     assert grid.shape == (21, 21, 21) and grid.dtype == np.float32
     np.testing.assert_array_equal(grid, expected)
-    assert stats.evaluated_points == stats.dense_points == 21 ** 3
+    assert stats.evaluated_points == stats.dense_points == 21**3
 
 
 def test_single_level_is_the_dense_grid():
     f = SHAPES["torus"]
     grid, stats = evaluate_grid(f, 32, base_resolution=32)
     np.testing.assert_array_equal(grid, evaluate_dense(f, 32)[0])
-    assert stats.evaluated_points == 33 ** 3 and len(stats.per_level) == 1
+    assert stats.evaluated_points == 33**3 and len(stats.per_level) == 1
     assert stats.per_level[0]["refined_cells"] == 0
 
 
 # ----------------------------------------------------------------------------- agreement
+
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_octree_matches_dense(name, dense_grids, octree_grids):
@@ -231,10 +245,10 @@ def test_octree_matches_dense(name, dense_grids, octree_grids):
 
 def test_sphere_needs_ten_times_fewer_points(octree_grids, dense_grids):
     grid, stats = octree_grids["sphere"]
-    assert stats.dense_points == 129 ** 3
+    assert stats.dense_points == 129**3
     assert stats.evaluated_points * 10 <= stats.dense_points
     verts, faces = mesh(grid)
-    assert volume(verts, faces) == pytest.approx(4 / 3 * math.pi * 0.5 ** 3, rel=0.01)
+    assert volume(verts, faces) == pytest.approx(4 / 3 * math.pi * 0.5**3, rel=0.01)
 
 
 @pytest.mark.parametrize("name", THIN)
@@ -303,10 +317,11 @@ def test_nonzero_level(level):
     grid, _ = evaluate_grid(SHAPES["sphere"], RES, level=level)
     verts, faces = mesh(grid, level)
     radius = 0.5 + level  # the level set of an exact SDF is the offset surface
-    assert volume(verts, faces) == pytest.approx(4 / 3 * math.pi * radius ** 3, rel=0.01)
+    assert volume(verts, faces) == pytest.approx(4 / 3 * math.pi * radius**3, rel=0.01)
 
 
 # ----------------------------------------------------------------------------- not exact SDFs
+
 
 @pytest.mark.parametrize("name", ["torus", "thin_plate", "big_and_tiny_sphere"])
 def test_gentler_field_lipschitz_0_7(name, dense_grids):
@@ -347,6 +362,7 @@ def test_steeper_field_lipschitz_1_6():
 
 # ----------------------------------------------------------------------------- calls and stats
 
+
 def test_batches_are_bounded_and_points_never_repeat():
     rec = Recorder(SHAPES["thin_plate"])
     grid, stats = evaluate_grid(rec, RES, batch_points=4099)
@@ -362,7 +378,7 @@ def test_batches_are_bounded_and_points_never_repeat():
     rec_dense = Recorder(SHAPES["thin_plate"])
     evaluate_dense(rec_dense, 40, batch_points=1000)
     assert max(len(b) for b in rec_dense.batches) <= 1000
-    assert sum(len(b) for b in rec_dense.batches) == 41 ** 3
+    assert sum(len(b) for b in rec_dense.batches) == 41**3
 
 
 def test_stats_add_up():
@@ -374,9 +390,9 @@ def test_stats_add_up():
     assert [lv["nodes"] for lv in levels] == [33, 65, 129]
     assert sum(lv["evaluated"] for lv in levels) == stats.evaluated_points
     assert stats.evaluated_points == sum(len(b) for b in rec.batches)
-    assert stats.dense_points == 129 ** 3
-    assert levels[0]["evaluated"] == 33 ** 3
-    assert levels[0]["candidate_cells"] == 32 ** 3
+    assert stats.dense_points == 129**3
+    assert levels[0]["evaluated"] == 33**3
+    assert levels[0]["candidate_cells"] == 32**3
     for coarse, fine in zip(levels[:-1], levels[1:], strict=True):
         assert 0 < coarse["refined_cells"] <= coarse["candidate_cells"]
         assert fine["candidate_cells"] == 8 * coarse["refined_cells"]
@@ -396,8 +412,9 @@ def test_refinement_margin():
 
 def test_progress_reports_every_level():
     calls = []
-    _, stats = evaluate_grid(SHAPES["sphere"], 64, base_resolution=16, batch_points=5000,
-                             progress=lambda *a: calls.append(a))
+    _, stats = evaluate_grid(
+        SHAPES["sphere"], 64, base_resolution=16, batch_points=5000, progress=lambda *a: calls.append(a)
+    )
     assert {c[1] for c in calls} == {3}
     for li, lv in enumerate(stats.per_level):
         mine = [c for c in calls if c[0] == li]
@@ -432,6 +449,7 @@ def test_bookkeeping_is_cheap():
 
 
 # ----------------------------------------------------------------------------- the two bounds
+
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_lipschitz_bound_matches_dense(name, dense_grids):
@@ -501,13 +519,14 @@ def test_local_slope_of_a_linear_field_is_its_gradient_norm():
     g = np.array([0.3, -0.4, 1.2])
     field = (g[0] * x + g[1] * y + g[2] * z).astype(np.float32)
     slope = local_slope(field)
-    assert slope.shape == (32 ** 3,)
+    assert slope.shape == (32**3,)
     np.testing.assert_allclose(slope, np.linalg.norm(g), rtol=1e-4)
     # a kink inside a cell (|x|) averages out there, but the neighbourhood maximum keeps 1
     np.testing.assert_allclose(local_slope(np.abs(x).astype(np.float32)), 1.0, rtol=1e-4)
 
 
 # ----------------------------------------------------------------------------- certification
+
 
 def _edge_samples(steps: int = 2001) -> np.ndarray:
     """Points along the 12 edges of the unit cube, (12 * steps, 3)."""
@@ -560,15 +579,23 @@ def test_two_balls_cover_is_exact():
 #: change, never refined (4 interpolated ends with the check that adds them to the candidates
 #: removed).
 LOW_BOUND_CASES = {
-    **{f"{name}-{label}": (SHAPES[name], DEFAULT_BASE_RESOLUTION, kw)
-       for name in SHAPES
-       for label, kw in (("lipschitz-0.3", dict(bound="lipschitz", safety_factor=0.3)),
-                         ("local-0.3", dict(safety_factor=0.3)), ("finest-0.2", dict(finest_safety_factor=0.2)))
-       if not (name in ("thin_plate", "thin_rod", "slanted_rod") and label != "finest-0.2")},  # lost whole
+    **{
+        f"{name}-{label}": (SHAPES[name], DEFAULT_BASE_RESOLUTION, kw)
+        for name in SHAPES
+        for label, kw in (
+            ("lipschitz-0.3", dict(bound="lipschitz", safety_factor=0.3)),
+            ("local-0.3", dict(safety_factor=0.3)),
+            ("finest-0.2", dict(finest_safety_factor=0.2)),
+        )
+        if not (name in ("thin_plate", "thin_rod", "slanted_rod") and label != "finest-0.2")
+    },  # lost whole
     "flat-torus-local-0.3": (torus(0.45, 0.1, 10.0), 16, dict(safety_factor=0.3)),
     "flat-torus-lipschitz-0.3": (torus(0.45, 0.1, 10.0), 16, dict(bound="lipschitz", safety_factor=0.3)),
-    "two-spheres-lipschitz-0.2": (union(sphere((0.2, 0.1, 0.0), 0.2), sphere((-0.3, -0.1, 0.05), 0.25)), 8,
-                                  dict(bound="lipschitz", safety_factor=0.2)),
+    "two-spheres-lipschitz-0.2": (
+        union(sphere((0.2, 0.1, 0.0), 0.2), sphere((-0.3, -0.1, 0.05), 0.25)),
+        8,
+        dict(bound="lipschitz", safety_factor=0.2),
+    ),
 }
 
 
@@ -594,8 +621,10 @@ def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(case):
 def test_a_level_with_no_candidates_refines_nothing_after_it():
     """When no cell of a level is refined, the next levels have nothing to do (the slope array
     of the level before used to be kept, and its size crashed the next level)."""
+
     def field(p):
         return (np.linalg.norm(p, axis=1) + 0.03).astype(np.float32)  # no surface; refined near 0
+
     _, stats = evaluate_grid(field, RES, DEFAULT_BASE_RESOLUTION, safety_factor=1.5)
     refined = [lv["refined_cells"] for lv in stats.per_level]
     assert refined[0] > 0 and refined[1] > 0 and refined[2] == 0 and len(refined) == 4

@@ -44,6 +44,7 @@ IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 # ------------------------------------------------------------------------------ helpers
 
+
 @pytest.fixture(scope="session")
 def disn_models(models) -> dict[str, Path]:
     """The analytic model folders of conftest (sphere, torus, plate)."""
@@ -74,8 +75,7 @@ def temp_files(folder: Path) -> list[str]:
 
 def shown(name: str) -> str:
     """A file name as the CLI prints it in a one-line message (control characters escaped)."""
-    return "".join(c.encode("unicode_escape").decode("ascii") if ord(c) < 32 or ord(c) == 127 else c
-                   for c in name)
+    return "".join(c.encode("unicode_escape").decode("ascii") if ord(c) < 32 or ord(c) == 127 else c for c in name)
 
 
 def error_lines(err: str) -> list[str]:
@@ -106,16 +106,15 @@ def assert_valid_mesh(path: Path) -> trimesh.Trimesh:
 
 # ------------------------------------------------------------------- image file builders
 
+
 def png_chunk(tag: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
 
 
-def png_file(width: int, height: int, bit_depth: int, colour_type: int, idat: bytes,
-             extra: bytes = b"") -> bytes:
+def png_file(width: int, height: int, bit_depth: int, colour_type: int, idat: bytes, extra: bytes = b"") -> bytes:
     """A PNG from parts (Pillow cannot write 16-bit RGB or lie about the size)."""
     ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, colour_type, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + png_chunk(b"IHDR", ihdr) + extra + png_chunk(b"IDAT", idat)
-            + png_chunk(b"IEND", b""))
+    return b"\x89PNG\r\n\x1a\n" + png_chunk(b"IHDR", ihdr) + extra + png_chunk(b"IDAT", idat) + png_chunk(b"IEND", b"")
 
 
 def png16_rgb(rgb16: np.ndarray) -> bytes:
@@ -136,8 +135,7 @@ def png_bomb(side: int) -> bytes:
     return png_file(side, side, 1, 0, b"".join(parts))
 
 
-def object_image(size=(160, 128), box=None, colour=(200, 40, 40), mode="RGB",
-                 background="white") -> Image.Image:
+def object_image(size=(160, 128), box=None, colour=(200, 40, 40), mode="RGB", background="white") -> Image.Image:
     """An ellipse on a plain background (the analytic models ignore what it is)."""
     w, h = size
     im = Image.new("RGB", size, background)
@@ -168,13 +166,32 @@ def _jpeg_bytes(im: Image.Image, **kw) -> bytes:
     return buf.getvalue()
 
 
-def make_zero_byte(p): p.write_bytes(b"")
-def make_text_png(p): p.write_text("just some text, renamed to look like a picture\n")
-def make_truncated_png(p): p.write_bytes(_png_bytes(object_image())[:400])
-def make_truncated_jpeg(p): p.write_bytes(_jpeg_bytes(object_image())[:700])
-def make_png_named_jpg(p): p.write_bytes(_png_bytes(object_image()))
-def make_jpeg_named_png(p): p.write_bytes(_jpeg_bytes(object_image()))
-def make_one_pixel(p): Image.new("RGB", (1, 1), "red").save(p, format="PNG")
+def make_zero_byte(p):
+    p.write_bytes(b"")
+
+
+def make_text_png(p):
+    p.write_text("just some text, renamed to look like a picture\n")
+
+
+def make_truncated_png(p):
+    p.write_bytes(_png_bytes(object_image())[:400])
+
+
+def make_truncated_jpeg(p):
+    p.write_bytes(_jpeg_bytes(object_image())[:700])
+
+
+def make_png_named_jpg(p):
+    p.write_bytes(_png_bytes(object_image()))
+
+
+def make_jpeg_named_png(p):
+    p.write_bytes(_jpeg_bytes(object_image()))
+
+
+def make_one_pixel(p):
+    Image.new("RGB", (1, 1), "red").save(p, format="PNG")
 
 
 def make_huge_header(p):
@@ -193,9 +210,16 @@ def make_sparse_giant(p):
         f.truncate(600 * 2**20)
 
 
-def make_all_white(p): Image.new("RGB", (128, 128), "white").save(p, format="PNG")
-def make_all_black(p): Image.new("RGB", (128, 128), "black").save(p, format="PNG")
-def make_all_transparent(p): Image.new("RGBA", (128, 128), (200, 40, 40, 0)).save(p, format="PNG")
+def make_all_white(p):
+    Image.new("RGB", (128, 128), "white").save(p, format="PNG")
+
+
+def make_all_black(p):
+    Image.new("RGB", (128, 128), "black").save(p, format="PNG")
+
+
+def make_all_transparent(p):
+    Image.new("RGBA", (128, 128), (200, 40, 40, 0)).save(p, format="PNG")
 
 
 def make_tiny_corner(p):
@@ -218,7 +242,8 @@ def make_png16_gray(p):
     Image.fromarray(g).save(p, format="PNG")  # uint16 -> mode I;16
 
 
-def make_cmyk_jpeg(p): object_image(mode="CMYK").save(p, format="JPEG", quality=90)
+def make_cmyk_jpeg(p):
+    object_image(mode="CMYK").save(p, format="JPEG", quality=90)
 
 
 def make_palette_transparency(p):
@@ -240,14 +265,36 @@ def make_exif_rotated(p):
     object_image((160, 96)).save(p, format="JPEG", quality=90, exif=exif.tobytes())
 
 
-def make_grayscale(p): object_image(mode="L").save(p, format="PNG")
-def make_one_bit(p): object_image(mode="1").save(p, format="PNG")
-def make_bmp(p): object_image().save(p, format="BMP")
-def make_tiff(p): object_image().save(p, format="TIFF", compression="tiff_deflate")
-def make_webp(p): object_image().save(p, format="WEBP", quality=90)
-def make_rgba_render(p): rgba_object().save(p, format="PNG")
-def make_pdf(p): p.write_bytes(b"%PDF-1.4\n%\xe2\xe3\xcf\xd3\n1 0 obj <<>> endobj\ntrailer <<>>\n%%EOF\n")
-def make_garbage_after_magic(p): p.write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
+def make_grayscale(p):
+    object_image(mode="L").save(p, format="PNG")
+
+
+def make_one_bit(p):
+    object_image(mode="1").save(p, format="PNG")
+
+
+def make_bmp(p):
+    object_image().save(p, format="BMP")
+
+
+def make_tiff(p):
+    object_image().save(p, format="TIFF", compression="tiff_deflate")
+
+
+def make_webp(p):
+    object_image().save(p, format="WEBP", quality=90)
+
+
+def make_rgba_render(p):
+    rgba_object().save(p, format="PNG")
+
+
+def make_pdf(p):
+    p.write_bytes(b"%PDF-1.4\n%\xe2\xe3\xcf\xd3\n1 0 obj <<>> endobj\ntrailer <<>>\n%%EOF\n")
+
+
+def make_garbage_after_magic(p):
+    p.write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
 
 
 def make_bad_exif(p):
@@ -258,10 +305,20 @@ def make_bad_exif(p):
     p.write_bytes(data[:2] + app1 + data[2:])
 
 
-def make_fifo(p): os.mkfifo(p)
-def make_dir_named_png(p): p.mkdir()  # an empty folder named like an image
-def make_dangling_symlink(p): p.symlink_to(p.parent / "this_file_was_deleted.png")
-def make_self_loop(p): p.symlink_to(p.name)  # loop.png -> loop.png
+def make_fifo(p):
+    os.mkfifo(p)
+
+
+def make_dir_named_png(p):
+    p.mkdir()  # an empty folder named like an image
+
+
+def make_dangling_symlink(p):
+    p.symlink_to(p.parent / "this_file_was_deleted.png")
+
+
+def make_self_loop(p):
+    p.symlink_to(p.name)  # loop.png -> loop.png
 
 
 def make_unreadable(p):
@@ -331,6 +388,7 @@ def runnable(kind: str) -> None:
 
 # =============================================================== 1. broken and hostile inputs
 
+
 @pytest.mark.parametrize("kind", list(CORPUS))
 def test_hostile_input_single_file(disn_models, tmp_path, kind):
     """Each kind alone: a valid mesh (exit 0), or ONE 'disn: error:' line naming the file with
@@ -340,8 +398,7 @@ def test_hostile_input_single_file(disn_models, tmp_path, kind):
     path = build(kind, tmp_path / "in")
     out = tmp_path / "out"
     out.mkdir()
-    proc = disn("reconstruct", path, "-o", out / "mesh.obj", "--model", disn_models["sphere"],
-                "--resolution", RES)
+    proc = disn("reconstruct", path, "-o", out / "mesh.obj", "--model", disn_models["sphere"], "--resolution", RES)
     if code == 0:
         assert proc.returncode == 0, text(proc.stderr)
         assert proc.stdout == b"" and b"Traceback" not in proc.stderr
@@ -364,13 +421,23 @@ def test_hostile_folder_run_continues_and_reports(disn_models, tmp_path):
     (src / "sub" / "loop_to_parent").symlink_to("..")  # a directory loop: not followed
     (src / "sub" / "notes.txt").write_text("not an image and not named like one\n")
     out = tmp_path / "out"
-    proc = disn("reconstruct", src, "-o", out, "--format", "ply", "--model", disn_models["sphere"],
-                "--resolution", RES, "--json")
+    proc = disn(
+        "reconstruct",
+        src,
+        "-o",
+        out,
+        "--format",
+        "ply",
+        "--model",
+        disn_models["sphere"],
+        "--resolution",
+        RES,
+        "--json",
+    )
     err = text(proc.stderr)
     assert proc.returncode == 1, err
     assert "Traceback" not in err
-    recs = {Path(r["input"]).relative_to(src).as_posix(): r
-            for r in map(json.loads, text(proc.stdout).splitlines())}
+    recs = {Path(r["input"]).relative_to(src).as_posix(): r for r in map(json.loads, text(proc.stdout).splitlines())}
     expected_good, expected_bad = ["sub/jpeg_inside.png"], {}
     for kind in kinds:
         name, _, code = CORPUS[kind]
@@ -402,13 +469,25 @@ def test_hostile_folder_run_continues_and_reports(disn_models, tmp_path):
         assert_valid_mesh(out / f)
 
 
-@pytest.mark.parametrize("kind", ["zero-byte file", "text renamed .png", "truncated JPEG",
-                                  "decompression bomb 12000^2", "PNG named .jpg"])
+@pytest.mark.parametrize(
+    "kind", ["zero-byte file", "text renamed .png", "truncated JPEG", "decompression bomb 12000^2", "PNG named .jpg"]
+)
 def test_hostile_input_on_stdin(disn_models, tmp_path, kind):
     name, _, code = CORPUS[kind]
     data = build(kind, tmp_path / "in").read_bytes()
-    proc = disn("reconstruct", "-", "-o", "-", "--format", "ply", "--model", disn_models["sphere"],
-                "--resolution", RES, input=data)
+    proc = disn(
+        "reconstruct",
+        "-",
+        "-o",
+        "-",
+        "--format",
+        "ply",
+        "--model",
+        disn_models["sphere"],
+        "--resolution",
+        RES,
+        input=data,
+    )
     if code == 0:
         assert proc.returncode == 0, text(proc.stderr)
         assert proc.stdout.startswith(b"ply\n") and proc.stderr == b""
@@ -422,8 +501,9 @@ def test_hostile_mask_file(disn_models, tmp_path, kind):
     mask = build(kind, tmp_path / "masks")
     img = build("PNG named .jpg", tmp_path / "in")
     out = tmp_path / "out"
-    proc = disn("reconstruct", img, "-o", out / "m.obj", "--mask", mask, "--model",
-                disn_models["sphere"], "--resolution", RES)
+    proc = disn(
+        "reconstruct", img, "-o", out / "m.obj", "--mask", mask, "--model", disn_models["sphere"], "--resolution", RES
+    )
     assert_one_error(proc, 3, name)
     assert not out.exists() or all_files(out) == []
 
@@ -435,10 +515,25 @@ def test_file_deleted_while_the_run_is_going(disn_models, tmp_path):
         build("PNG named .jpg", src)
         (src / CORPUS["PNG named .jpg"][0]).rename(src / f"im{i}.png")
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "disn_cli", "reconstruct", str(src), "-o", str(out), "--format",
-           "ply", "--model", str(disn_models["sphere"]), "--resolution", "96", "--dense"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, env=disn_env())
+    cmd = [
+        sys.executable,
+        "-m",
+        "disn_cli",
+        "reconstruct",
+        str(src),
+        "-o",
+        str(out),
+        "--format",
+        "ply",
+        "--model",
+        str(disn_models["sphere"]),
+        "--resolution",
+        "96",
+        "--dense",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, env=disn_env()
+    )
     deleted = threading.Event()
 
     def delete_last():
@@ -472,6 +567,7 @@ def test_file_deleted_while_the_run_is_going(disn_models, tmp_path):
 
 # ============================================================================ 2. output safety
 
+
 def test_existing_outputs_and_planted_symlinks_untouched_without_force(disn_models, tmp_path):
     src = tmp_path / "in"
     for n in ("a", "b", "c", "d"):
@@ -487,8 +583,7 @@ def test_existing_outputs_and_planted_symlinks_untouched_without_force(disn_mode
     (out / "b.obj").symlink_to(victim)  # an output that is a symlink to a file elsewhere
     (out / "c.obj").symlink_to(outside / "created_through_a_link.obj")  # dangling link
     before = {f: os.lstat(out / f).st_mtime_ns for f in all_files(out)}
-    args = ["reconstruct", src, "-o", out, "--format", "obj", "--model", disn_models["sphere"],
-            "--resolution", RES]
+    args = ["reconstruct", src, "-o", out, "--format", "obj", "--model", disn_models["sphere"], "--resolution", RES]
 
     proc = disn(*args)
     err = text(proc.stderr)
@@ -503,8 +598,11 @@ def test_existing_outputs_and_planted_symlinks_untouched_without_force(disn_mode
     assert not temp_files(out)
 
     # single-file mode on an existing output: exit 4, untouched
-    assert_one_error(disn("reconstruct", src / "a.png", "-o", out / "b.obj", "--model",
-                          disn_models["sphere"], "--resolution", RES), 4, "b.obj")
+    assert_one_error(
+        disn("reconstruct", src / "a.png", "-o", out / "b.obj", "--model", disn_models["sphere"], "--resolution", RES),
+        4,
+        "b.obj",
+    )
     assert victim.read_bytes() == b"precious, outside the output folder\n"
 
     # --force replaces the links themselves, never what they point to
@@ -529,8 +627,7 @@ def tree_snapshot(root: Path, skip: Path) -> dict:
             if p == skip:
                 continue
             st = os.lstat(p)
-            snap[p.relative_to(root).as_posix()] = (st.st_size if not p.is_dir() else 0,
-                                                    st.st_mtime_ns)
+            snap[p.relative_to(root).as_posix()] = (st.st_size if not p.is_dir() else 0, st.st_mtime_ns)
     return snap
 
 
@@ -549,8 +646,20 @@ def test_output_names_never_escape_the_output_folder(disn_models, tmp_path):
     dotted = src / "sub" / ".." / "sub" / "jpeg_inside.png"
     absolute = (src / "a..png").resolve()
     for inputs in ([src], [dotted, absolute, src / "..png"]):
-        proc = disn("reconstruct", *inputs, "-o", out, "--format", "ply", "--model",
-                    disn_models["sphere"], "--resolution", RES, "--force", cwd=src)
+        proc = disn(
+            "reconstruct",
+            *inputs,
+            "-o",
+            out,
+            "--format",
+            "ply",
+            "--model",
+            disn_models["sphere"],
+            "--resolution",
+            RES,
+            "--force",
+            cwd=src,
+        )
         assert proc.returncode == 0, text(proc.stderr)
     assert tree_snapshot(tmp_path, out) == before  # nothing written outside out/
     written = all_files(out)
@@ -572,8 +681,9 @@ def test_symlinked_subfolder_in_the_output_cannot_redirect_writes(disn_models, t
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     (out / "sub").symlink_to(elsewhere, target_is_directory=True)
-    msg = assert_one_error(disn("reconstruct", src, "-o", out, "--model", disn_models["sphere"],
-                                "--resolution", RES), 4)
+    msg = assert_one_error(
+        disn("reconstruct", src, "-o", out, "--model", disn_models["sphere"], "--resolution", RES), 4
+    )
     assert "escape" in msg
     assert os.listdir(elsewhere) == []
 
@@ -582,15 +692,33 @@ def test_same_stem_twice_never_shares_an_output(disn_models, tmp_path):
     """x_2.png, a/x.png and b/x.png (and their previews) get three different outputs, even with
     --force, which would otherwise let one input of the run overwrite another's mesh."""
     paths = []
-    for rel, kind in (("x_2.png", "PNG named .jpg"), ("a/x.png", "CMYK JPEG"),
-                      ("b/x.png", "16-bit RGB PNG"), ("c/x_1.jpg", "EXIF-rotated JPEG")):
+    for rel, kind in (
+        ("x_2.png", "PNG named .jpg"),
+        ("a/x.png", "CMYK JPEG"),
+        ("b/x.png", "16-bit RGB PNG"),
+        ("c/x_1.jpg", "EXIF-rotated JPEG"),
+    ):
         p = build(kind, tmp_path / "in" / Path(rel).parent)
         p = p.rename(tmp_path / "in" / rel)
         paths.append(p)
     out = tmp_path / "out"
-    proc = disn("reconstruct", *paths, "-o", out, "--format", "ply", "--model",
-                disn_models["sphere"], "--resolution", RES, "--force", "--json", "-q",
-                "--preview", tmp_path / "previews")
+    proc = disn(
+        "reconstruct",
+        *paths,
+        "-o",
+        out,
+        "--format",
+        "ply",
+        "--model",
+        disn_models["sphere"],
+        "--resolution",
+        RES,
+        "--force",
+        "--json",
+        "-q",
+        "--preview",
+        tmp_path / "previews",
+    )
     assert proc.returncode == 0, text(proc.stderr)
     recs = [json.loads(ln) for ln in text(proc.stdout).splitlines()]
     outputs = [r["output"] for r in recs]
@@ -605,8 +733,10 @@ def test_read_only_output_folder(disn_models, tmp_path):
     ro.mkdir()
     ro.chmod(0o555)
     try:
-        msg = assert_one_error(disn("reconstruct", tmp_path / "in", "-o", ro, "--model",
-                                    disn_models["sphere"], "--resolution", RES, "-q"), 1)
+        msg = assert_one_error(
+            disn("reconstruct", tmp_path / "in", "-o", ro, "--model", disn_models["sphere"], "--resolution", RES, "-q"),
+            1,
+        )
     finally:
         ro.chmod(0o755)
     assert "permission denied" in msg and os.listdir(ro) == []
@@ -616,16 +746,39 @@ def test_read_only_output_folder(disn_models, tmp_path):
 def test_destination_where_no_file_can_be_created(disn_models, tmp_path):
     """Root-proof unwritable destinations: /proc takes no new files, whatever the user."""
     img = build("PNG named .jpg", tmp_path / "in")
-    msg = assert_one_error(disn("reconstruct", img, "-o", f"/proc/disn-test-{os.getpid()}.obj",
-                                "--model", disn_models["sphere"], "--resolution", RES), 4)
+    msg = assert_one_error(
+        disn(
+            "reconstruct",
+            img,
+            "-o",
+            f"/proc/disn-test-{os.getpid()}.obj",
+            "--model",
+            disn_models["sphere"],
+            "--resolution",
+            RES,
+        ),
+        4,
+    )
     assert "cannot create files in /proc" in msg
-    msg = assert_one_error(disn("reconstruct", img, "-o", f"/proc/disn-test-{os.getpid()}/a.obj",
-                                "--model", disn_models["sphere"], "--resolution", RES), 4)
+    msg = assert_one_error(
+        disn(
+            "reconstruct",
+            img,
+            "-o",
+            f"/proc/disn-test-{os.getpid()}/a.obj",
+            "--model",
+            disn_models["sphere"],
+            "--resolution",
+            RES,
+        ),
+        4,
+    )
 
 
 def _file_size_limit(limit: int):
     def preexec():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
     return preexec
 
 
@@ -640,12 +793,23 @@ def test_full_disk_gives_exit_4_and_no_temp_file(disn_models, tmp_path, mode):
     out.mkdir()
     (out / "existing.obj").write_bytes(b"old\n")
     target = out / "im0.obj" if mode == "file" else out
-    cmd = [sys.executable, "-m", "disn_cli", "reconstruct", str(src / "im0.png" if mode == "file"
-                                                                 else src),
-           "-o", str(target), "--model", str(disn_models["sphere"]), "--resolution", str(RES)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "disn_cli",
+        "reconstruct",
+        str(src / "im0.png" if mode == "file" else src),
+        "-o",
+        str(target),
+        "--model",
+        str(disn_models["sphere"]),
+        "--resolution",
+        str(RES),
+    ]
     env = dict(disn_env(), PYTHONDONTWRITEBYTECODE="1")
-    proc = subprocess.run(cmd, capture_output=True, env=env, timeout=TIMEOUT,
-                          stdin=subprocess.DEVNULL, preexec_fn=_file_size_limit(8192))
+    proc = subprocess.run(
+        cmd, capture_output=True, env=env, timeout=TIMEOUT, stdin=subprocess.DEVNULL, preexec_fn=_file_size_limit(8192)
+    )
     err = text(proc.stderr)
     if mode == "file":
         msg = assert_one_error(proc, 4, "im0.obj")
@@ -663,11 +827,28 @@ def test_full_disk_gives_exit_4_and_no_temp_file(disn_models, tmp_path, mode):
 def test_stdout_on_a_full_device(disn_models, tmp_path):
     img = build("PNG named .jpg", tmp_path / "in")
     with open("/dev/full", "wb") as full:
-        proc = subprocess.run([sys.executable, "-m", "disn_cli", "reconstruct", str(img), "-o", "-",
-                               "--format", "ply", "--model", str(disn_models["sphere"]),
-                               "--resolution", str(RES)],
-                              stdout=full, stderr=subprocess.PIPE, env=disn_env(), timeout=TIMEOUT,
-                              stdin=subprocess.DEVNULL)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "disn_cli",
+                "reconstruct",
+                str(img),
+                "-o",
+                "-",
+                "--format",
+                "ply",
+                "--model",
+                str(disn_models["sphere"]),
+                "--resolution",
+                str(RES),
+            ],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            env=disn_env(),
+            timeout=TIMEOUT,
+            stdin=subprocess.DEVNULL,
+        )
     proc.stdout = b""
     msg = assert_one_error(proc, 4)
     assert "stdout" in msg and "No space left" in msg
@@ -680,20 +861,38 @@ def test_stdout_mode_writes_only_the_mesh(disn_models, tmp_path):
 
     img = build("CMYK JPEG", tmp_path / "in")  # goes through the ICC / colour-conversion paths
     ref = tmp_path / "ref.glb"
-    assert disn("reconstruct", img, "-o", ref, "--model", disn_models["sphere"], "--resolution",
-                RES).returncode == 0
+    assert disn("reconstruct", img, "-o", ref, "--model", disn_models["sphere"], "--resolution", RES).returncode == 0
     master, slave = pty.openpty()
     chunks = []
     reader = threading.Thread(target=lambda: _drain(master, chunks))
     reader.start()
     try:
-        proc = subprocess.run([sys.executable, "-m", "disn_cli", "reconstruct", str(img), "-o", "-",
-                               "--format", "glb", "--model", str(disn_models["sphere"]),
-                               "--resolution", str(RES), "--preview", str(tmp_path / "p.png"),
-                               "--save-input", str(tmp_path / "i.png")],
-                              stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL,
-                              env={k: v for k, v in disn_env().items() if k != "NO_COLOR"},
-                              timeout=TIMEOUT)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "disn_cli",
+                "reconstruct",
+                str(img),
+                "-o",
+                "-",
+                "--format",
+                "glb",
+                "--model",
+                str(disn_models["sphere"]),
+                "--resolution",
+                str(RES),
+                "--preview",
+                str(tmp_path / "p.png"),
+                "--save-input",
+                str(tmp_path / "i.png"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=slave,
+            stdin=subprocess.DEVNULL,
+            env={k: v for k, v in disn_env().items() if k != "NO_COLOR"},
+            timeout=TIMEOUT,
+        )
     finally:
         os.close(slave)
         reader.join(timeout=10)
@@ -702,8 +901,20 @@ def test_stdout_mode_writes_only_the_mesh(disn_models, tmp_path):
     assert proc.stdout == ref.read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["i.png", "in", "p.png", "ref.glb"]
     # a failing input in stdout mode: nothing at all on stdout
-    assert_one_error(disn("reconstruct", build("all white", tmp_path / "in"), "-o", "-",
-                          "--format", "ply", "--model", disn_models["sphere"]), 3, "white.png")
+    assert_one_error(
+        disn(
+            "reconstruct",
+            build("all white", tmp_path / "in"),
+            "-o",
+            "-",
+            "--format",
+            "ply",
+            "--model",
+            disn_models["sphere"],
+        ),
+        3,
+        "white.png",
+    )
 
 
 def _drain(fd: int, chunks: list) -> None:
@@ -719,20 +930,42 @@ def _drain(fd: int, chunks: list) -> None:
 
 # ============================================================================ 3. interruption
 
-@pytest.mark.parametrize("sig,jobs,group", [(signal.SIGINT, 1, False), (signal.SIGTERM, 1, False),
-                                            (signal.SIGINT, 2, True), (signal.SIGTERM, 2, False)],
-                         ids=["SIGINT", "SIGTERM", "SIGINT-jobs2-group", "SIGTERM-jobs2"])
+
+@pytest.mark.parametrize(
+    "sig,jobs,group",
+    [(signal.SIGINT, 1, False), (signal.SIGTERM, 1, False), (signal.SIGINT, 2, True), (signal.SIGTERM, 2, False)],
+    ids=["SIGINT", "SIGTERM", "SIGINT-jobs2-group", "SIGTERM-jobs2"],
+)
 def test_interrupted_folder_run_stops_cleanly_and_resumes(disn_models, tmp_path, sig, jobs, group):
     src = tmp_path / "in"
     for i in range(8):
         build("PNG named .jpg", src)
         (src / CORPUS["PNG named .jpg"][0]).rename(src / f"im{i}.png")
     out, saved = tmp_path / "out", tmp_path / "inputs"
-    args = [str(src), "-o", str(out), "--format", "ply", "--model", str(disn_models["sphere"]),
-            "--resolution", "96", "--dense", "--jobs", str(jobs), "--save-input", str(saved)]
-    proc = subprocess.Popen([sys.executable, "-m", "disn_cli", "reconstruct", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, env=disn_env(), start_new_session=group)
+    args = [
+        str(src),
+        "-o",
+        str(out),
+        "--format",
+        "ply",
+        "--model",
+        str(disn_models["sphere"]),
+        "--resolution",
+        "96",
+        "--dense",
+        "--jobs",
+        str(jobs),
+        "--save-input",
+        str(saved),
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "disn_cli", "reconstruct", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        env=disn_env(),
+        start_new_session=group,
+    )
     try:
         deadline = time.monotonic() + TIMEOUT
         while not list(out.glob("*.ply")) and proc.poll() is None and time.monotonic() < deadline:
@@ -768,8 +1001,7 @@ def test_interrupted_folder_run_stops_cleanly_and_resumes(disn_models, tmp_path,
     proc = disn("reconstruct", *args, "--skip-existing", "--json")
     assert proc.returncode == 0, text(proc.stderr)
     recs = [json.loads(ln) for ln in text(proc.stdout).splitlines()]
-    assert sorted(r["status"] for r in recs) == sorted(["skipped"] * len(done)
-                                                       + ["done"] * (8 - len(done)))
+    assert sorted(r["status"] for r in recs) == sorted(["skipped"] * len(done) + ["done"] * (8 - len(done)))
     assert all_files(out) == [f"im{i}.ply" for i in range(8)]
     assert {f: (out / f).stat().st_mtime_ns for f in done} == kept
     blobs = {(out / f).read_bytes() for f in all_files(out)}
@@ -778,6 +1010,7 @@ def test_interrupted_folder_run_stops_cleanly_and_resumes(disn_models, tmp_path,
 
 
 # ========================================================================= 4. model integrity
+
 
 def _copy_model(src: Path, dst: Path) -> Path:
     shutil.copytree(src, dst)
@@ -833,35 +1066,57 @@ def _flip_byte(d, name):
 MODEL_FAULTS = {
     # fault: (apply(dir), words expected in the message)
     "model file missing": (lambda d: (d / "pose.onnx").unlink(), "model file missing"),
-    "model file is a folder": (lambda d: ((d / "pose.onnx").unlink(), (d / "pose.onnx").mkdir()),
-                               "missing"),
+    "model file is a folder": (lambda d: ((d / "pose.onnx").unlink(), (d / "pose.onnx").mkdir()), "missing"),
     "truncated file": (lambda d: _truncate(d, "sdf_image.onnx"), "checksum"),
     "one byte altered": (lambda d: _flip_byte(d, "sdf_points.onnx"), "checksum"),
-    "truncated, checksum refreshed": (lambda d: (_truncate(d, "sdf_image.onnx"),
-                                                 _refresh_checksum(d, "sdf_image.onnx")),
-                                      "cannot load"),
+    "truncated, checksum refreshed": (
+        lambda d: (_truncate(d, "sdf_image.onnx"), _refresh_checksum(d, "sdf_image.onnx")),
+        "cannot load",
+    ),
     "manifest missing": (lambda d: (d / "manifest.json").unlink(), "manifest missing"),
-    "manifest garbage bytes": (lambda d: (d / "manifest.json").write_bytes(b"\x00\xff{{ garbage"),
-                               "not valid JSON"),
+    "manifest garbage bytes": (lambda d: (d / "manifest.json").write_bytes(b"\x00\xff{{ garbage"), "not valid JSON"),
     "manifest empty": (lambda d: (d / "manifest.json").write_bytes(b""), "not valid JSON"),
-    "manifest is a JSON list": (lambda d: (d / "manifest.json").write_text("[1, 2]"),
-                                "not valid JSON"),
-    "manifest omits a file": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        k: v for k, v in _manifest(d)["files"].items() if k != "pose.onnx"}}), "does not list"),
-    "manifest names a path outside the folder": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        **_manifest(d)["files"], "../pose.onnx": _manifest(d)["files"]["pose.onnx"]}}), "not a file name"),
-    "optional int8 part listed but missing": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        **_manifest(d)["files"], "sdf_points_int8.onnx": _manifest(d)["files"]["sdf_points.onnx"]}}),
-        "model file missing"),
-    "manifest size is a string": (lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        **_manifest(d)["files"], "pose.onnx": {**_manifest(d)["files"]["pose.onnx"],
-                                               "bytes": "12"}}}), "checksum"),
+    "manifest is a JSON list": (lambda d: (d / "manifest.json").write_text("[1, 2]"), "not valid JSON"),
+    "manifest omits a file": (
+        lambda d: _write_manifest(
+            d, {**_manifest(d), "files": {k: v for k, v in _manifest(d)["files"].items() if k != "pose.onnx"}}
+        ),
+        "does not list",
+    ),
+    "manifest names a path outside the folder": (
+        lambda d: _write_manifest(
+            d, {**_manifest(d), "files": {**_manifest(d)["files"], "../pose.onnx": _manifest(d)["files"]["pose.onnx"]}}
+        ),
+        "not a file name",
+    ),
+    "optional int8 part listed but missing": (
+        lambda d: _write_manifest(
+            d,
+            {
+                **_manifest(d),
+                "files": {**_manifest(d)["files"], "sdf_points_int8.onnx": _manifest(d)["files"]["sdf_points.onnx"]},
+            },
+        ),
+        "model file missing",
+    ),
+    "manifest size is a string": (
+        lambda d: _write_manifest(
+            d,
+            {
+                **_manifest(d),
+                "files": {**_manifest(d)["files"], "pose.onnx": {**_manifest(d)["files"]["pose.onnx"], "bytes": "12"}},
+            },
+        ),
+        "checksum",
+    ),
     "conventions_version in the manifest": (
         lambda d: _write_manifest(d, {**_manifest(d), "conventions_version": "999"}),
-        "conventions version"),
+        "conventions version",
+    ),
     "conventions_version in the ONNX metadata": (
         lambda d: _set_onnx_metadata(d, "sdf_points.onnx", "conventions_version", "999"),
-        "conventions metadata"),
+        "conventions metadata",
+    ),
     "model folder is a file": (None, "model directory not found"),
     "model folder missing": (None, "model directory not found"),
 }
@@ -913,18 +1168,22 @@ def test_default_model_folder_is_validated_the_same_way(disn_models, tmp_path):
 
 GAPS = {
     # faults the runtime does not turn into exit 5 yet (disn_cli/runtime.py; docs/RELIABILITY.md)
-    "manifest entry not a table": lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        **_manifest(d)["files"], "pose.onnx": "abc"}}),
-    "manifest entry without sha256": lambda d: _write_manifest(d, {**_manifest(d), "files": {
-        **_manifest(d)["files"], "pose.onnx": {"bytes": (d / "pose.onnx").stat().st_size}}}),
+    "manifest entry not a table": lambda d: _write_manifest(
+        d, {**_manifest(d), "files": {**_manifest(d)["files"], "pose.onnx": "abc"}}
+    ),
+    "manifest entry without sha256": lambda d: _write_manifest(
+        d,
+        {**_manifest(d), "files": {**_manifest(d)["files"], "pose.onnx": {"bytes": (d / "pose.onnx").stat().st_size}}},
+    ),
     "conventions_version in pose.onnx metadata": lambda d: _set_onnx_metadata(
-        d, "pose.onnx", "conventions_version", "999"),
-    "intrinsics metadata missing": lambda d: _set_onnx_metadata(d, "sdf_points.onnx",
-                                                                "intrinsics", None),
-    "intrinsics metadata garbage": lambda d: _set_onnx_metadata(d, "sdf_points.onnx",
-                                                                "intrinsics", "garbage"),
+        d, "pose.onnx", "conventions_version", "999"
+    ),
+    "intrinsics metadata missing": lambda d: _set_onnx_metadata(d, "sdf_points.onnx", "intrinsics", None),
+    "intrinsics metadata garbage": lambda d: _set_onnx_metadata(d, "sdf_points.onnx", "intrinsics", "garbage"),
     "graph with another interface, checksum refreshed": lambda d: (
-        shutil.copy(d / "pose.onnx", d / "sdf_points.onnx"), _refresh_checksum(d, "sdf_points.onnx")),
+        shutil.copy(d / "pose.onnx", d / "sdf_points.onnx"),
+        _refresh_checksum(d, "sdf_points.onnx"),
+    ),
 }
 
 
@@ -939,8 +1198,7 @@ def test_model_integrity_metadata_and_interface_faults(disn_models, tmp_path, fa
 
 # ============================================================================== 5. determinism
 
-DETERMINISM_KINDS = ["PNG named .jpg", "CMYK JPEG", "EXIF-rotated JPEG", "16-bit RGB PNG",
-                     "palette with transparency"]
+DETERMINISM_KINDS = ["PNG named .jpg", "CMYK JPEG", "EXIF-rotated JPEG", "16-bit RGB PNG", "palette with transparency"]
 
 
 @pytest.mark.parametrize("fmt", sorted(mesh_mod.EXPORTERS))
@@ -951,9 +1209,25 @@ def test_byte_identical_across_runs_and_jobs(disn_models, tmp_path, fmt):
     blobs = []
     for run, jobs in enumerate((1, 1, 2)):
         out = tmp_path / f"out{run}"
-        proc = disn("reconstruct", src, "-o", out, "--format", fmt, "--model", disn_models["torus"],
-                    "--resolution", RES, "--jobs", jobs, "-q", "--min-part-ratio", "0.3",
-                    "--faces", "600")
+        proc = disn(
+            "reconstruct",
+            src,
+            "-o",
+            out,
+            "--format",
+            fmt,
+            "--model",
+            disn_models["torus"],
+            "--resolution",
+            RES,
+            "--jobs",
+            jobs,
+            "-q",
+            "--min-part-ratio",
+            "0.3",
+            "--faces",
+            "600",
+        )
         assert proc.returncode == 0, text(proc.stderr)
         blobs.append({f: (out / f).read_bytes() for f in all_files(out)})
     assert len(blobs[0]) == len(DETERMINISM_KINDS)
@@ -961,6 +1235,7 @@ def test_byte_identical_across_runs_and_jobs(disn_models, tmp_path, fmt):
 
 
 # ===================================================================================== 6. load
+
 
 def _rss_kb(pid: int) -> int | None:
     try:
@@ -995,11 +1270,28 @@ def test_500_images_bounded_memory_no_leaks(disn_models, tmp_path):
         im.save(src / f"im{i:03d}.png")
     out = tmp_path / "out"
     out.mkdir()
-    proc = subprocess.Popen([sys.executable, "-m", "disn_cli", "reconstruct", str(src), "-o",
-                             str(out), "--format", "ply", "--model", str(disn_models["sphere"]),
-                             "--resolution", "16", "-q"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, env=disn_env())
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "disn_cli",
+            "reconstruct",
+            str(src),
+            "-o",
+            str(out),
+            "--format",
+            "ply",
+            "--model",
+            str(disn_models["sphere"]),
+            "--resolution",
+            "16",
+            "-q",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        env=disn_env(),
+    )
     samples = []  # (images written, rss kB, open fds)
     err = b""
     try:
@@ -1022,9 +1314,11 @@ def test_500_images_bounded_memory_no_leaks(disn_models, tmp_path):
     late = [s for s in samples if s[0] >= n_images - 40]
     assert early and late, samples[:5] + samples[-5:]
     growth_mb = (max(s[1] for s in late) - early[0][1]) / 1024
-    print(f"500 images: {len(samples)} samples; at image {early[0][0]}: RSS {early[0][1] / 1024:.1f} MB, "
-          f"{early[0][2]} fds; at image {late[-1][0]}: RSS {late[-1][1] / 1024:.1f} MB, {late[-1][2]} fds; "
-          f"growth {growth_mb:.1f} MB")
+    print(
+        f"500 images: {len(samples)} samples; at image {early[0][0]}: RSS {early[0][1] / 1024:.1f} MB, "
+        f"{early[0][2]} fds; at image {late[-1][0]}: RSS {late[-1][1] / 1024:.1f} MB, {late[-1][2]} fds; "
+        f"growth {growth_mb:.1f} MB"
+    )
     assert growth_mb < 50, (growth_mb, early[0], late[-1])
     assert max(s[2] for s in late) <= early[0][2] + 2, (early[0], late[-1])  # no leaked fds
     for f in written[:: n_images // 10]:
@@ -1033,10 +1327,29 @@ def test_500_images_bounded_memory_no_leaks(disn_models, tmp_path):
 
 # ============================================================================ 7. training side
 
+
 def _generate_cmd(out: Path) -> list[str]:
-    return [sys.executable, "-m", "models.data", "generate", "--out", str(out), "--per-category",
-            "3", "--views", "2", "--size", "64", "--categories", "chair", "--jobs", "1",
-            "--no-aux", "--seed", "0"]
+    return [
+        sys.executable,
+        "-m",
+        "models.data",
+        "generate",
+        "--out",
+        str(out),
+        "--per-category",
+        "3",
+        "--views",
+        "2",
+        "--size",
+        "64",
+        "--categories",
+        "chair",
+        "--jobs",
+        "1",
+        "--no-aux",
+        "--seed",
+        "0",
+    ]
 
 
 def test_killed_data_generation_resumes_to_the_same_data(tmp_path):
@@ -1049,12 +1362,22 @@ def test_killed_data_generation_resumes_to_the_same_data(tmp_path):
     done = subprocess.run(_generate_cmd(ref), capture_output=True, env=env, cwd=REPO, timeout=600)
     assert done.returncode == 0, text(done.stderr)[-2000:]
 
-    proc = subprocess.Popen(_generate_cmd(run), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, env=env, cwd=REPO, start_new_session=True)
+    proc = subprocess.Popen(
+        _generate_cmd(run),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        env=env,
+        cwd=REPO,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 300
-        while proc.poll() is None and time.monotonic() < deadline and not (
-                list(run.glob("chair/*/views.json")) and list(run.glob("chair/.*/mesh.ply"))):
+        while (
+            proc.poll() is None
+            and time.monotonic() < deadline
+            and not (list(run.glob("chair/*/views.json")) and list(run.glob("chair/.*/mesh.ply")))
+        ):
             time.sleep(0.005)
         if proc.poll() is not None:
             pytest.skip("generation finished before it could be interrupted")
@@ -1074,8 +1397,10 @@ def test_killed_data_generation_resumes_to_the_same_data(tmp_path):
     listed = sorted(s for ids in splits.values() for s in ids)
     assert listed == ["chair/chair_00000", "chair/chair_00001", "chair/chair_00002"]
     assert not [s for s in listed if "/." in s or ".tmp" in s]
-    assert json.loads((run / "dataset.json").read_text())["counts"] == \
-        json.loads((ref / "dataset.json").read_text())["counts"]
+    assert (
+        json.loads((run / "dataset.json").read_text())["counts"]
+        == json.loads((ref / "dataset.json").read_text())["counts"]
+    )
     for shape in listed:
         assert (run / shape / "views.json").read_text() == (ref / shape / "views.json").read_text()
         assert (run / shape / "mesh.ply").read_bytes() == (ref / shape / "mesh.ply").read_bytes()
@@ -1094,9 +1419,21 @@ def test_export_of_a_corrupt_checkpoint_is_one_clear_line(tmp_path):
     bad = tmp_path / "checkpoint.pt"
     bad.write_bytes(b"PK\x03\x04 this is not a torch checkpoint" + os.urandom(256))
     for ckpt in (bad, tmp_path / "missing.pt"):
-        proc = subprocess.run([sys.executable, "-m", "export.onnx_export", "--checkpoint", str(ckpt),
-                               "--out", str(tmp_path / "exported")], capture_output=True,
-                              env=disn_env(), cwd=REPO, timeout=300)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "export.onnx_export",
+                "--checkpoint",
+                str(ckpt),
+                "--out",
+                str(tmp_path / "exported"),
+            ],
+            capture_output=True,
+            env=disn_env(),
+            cwd=REPO,
+            timeout=300,
+        )
         err = text(proc.stderr)
         assert proc.returncode == 1, err
         assert "Traceback" not in err
@@ -1107,18 +1444,25 @@ def test_export_of_a_corrupt_checkpoint_is_one_clear_line(tmp_path):
 # ============================================================== 8. property-based (hypothesis)
 
 #: Few examples by default (the suite stays fast); DISN_HYPOTHESIS_EXAMPLES=200 for a deeper search.
-PROPERTY = settings(max_examples=int(os.environ.get("DISN_HYPOTHESIS_EXAMPLES", "15")),
-                    deadline=None, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+PROPERTY = settings(
+    max_examples=int(os.environ.get("DISN_HYPOTHESIS_EXAMPLES", "15")),
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 _coord = st.floats(-0.8, 0.8, allow_nan=False)
 _sphere = st.tuples(st.just("sphere"), st.tuples(_coord, _coord, _coord), st.floats(0.02, 0.5))
-_box = st.tuples(st.just("box"), st.tuples(_coord, _coord, _coord),
-                 st.tuples(st.floats(0.01, 0.4), st.floats(0.01, 0.4), st.floats(0.01, 0.4)))
+_box = st.tuples(
+    st.just("box"),
+    st.tuples(_coord, _coord, _coord),
+    st.tuples(st.floats(0.01, 0.4), st.floats(0.01, 0.4), st.floats(0.01, 0.4)),
+)
 
 
 def union_sdf(parts):
     """Exact-SDF spheres and boxes, united by min (1-Lipschitz), numpy float64 -> float32."""
+
     def f(points):
         p = np.asarray(points, dtype=np.float64)
         best = np.full(len(p), np.inf)
@@ -1131,19 +1475,24 @@ def union_sdf(parts):
                 d = np.linalg.norm(np.maximum(e, 0.0), axis=1) + np.minimum(e.max(axis=1), 0.0)
             best = np.minimum(best, d)
         return best.astype(np.float32)
+
     return f
 
 
 @PROPERTY
-@given(parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
-       resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([4, 8, 16]),
-       level=st.sampled_from([0.0, 0.0, 0.02, -0.01]))
+@given(
+    parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
+    resolution=st.sampled_from([32, 48, 64]),
+    base=st.sampled_from([4, 8, 16]),
+    level=st.sampled_from([0.0, 0.0, 0.02, -0.01]),
+)
 def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, level):
     """The lipschitz bound's guarantee: exact SDFs (1-Lipschitz) give dense's signs and mesh."""
     f = union_sdf(parts)
     base = min(base, resolution)
-    grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096,
-                                       level=level, bound="lipschitz")
+    grid, stats = octree.evaluate_grid(
+        f, resolution, base_resolution=base, batch_points=4096, level=level, bound="lipschitz"
+    )
     dense, _ = octree.evaluate_dense(f, resolution, batch_points=4096)
     assert grid.shape == dense.shape == (resolution + 1,) * 3
     np.testing.assert_array_equal(grid > level, dense > level)
@@ -1157,9 +1506,12 @@ def test_octree_signs_equal_dense_on_random_unions(parts, resolution, base, leve
 
 
 @PROPERTY
-@given(parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
-       resolution=st.sampled_from([32, 48, 64]), base=st.sampled_from([8, 16]),
-       level=st.sampled_from([0.0, 0.0, 0.02, -0.01]))
+@given(
+    parts=st.lists(st.one_of(_sphere, _box), min_size=1, max_size=6),
+    resolution=st.sampled_from([32, 48, 64]),
+    base=st.sampled_from([8, 16]),
+    level=st.sampled_from([0.0, 0.0, 0.02, -0.01]),
+)
 def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolution, base, level):
     """The default (local) bound is measured, not proved: on exact SDFs it may lose a part
     thinner than one fine cell (which the dense grid itself samples only where a node happens
@@ -1168,16 +1520,14 @@ def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolutio
     docs/PERFORMANCE.md, third session)."""
     f = union_sdf(parts)
     base = min(base, resolution)
-    grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096,
-                                       level=level)
+    grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096, level=level)
     dense, _ = octree.evaluate_dense(f, resolution, batch_points=4096)
     assert not ((grid < level) & (dense >= level)).any()
     lost = np.argwhere((grid >= level) & (dense < level))
     if lost.size:
         h = cv.grid_spacing(resolution + 1)
         points = cv.grid_to_object(lost.astype(np.float64), resolution + 1)
-        thin = [p for p in parts
-                if 2 * (p[2] if p[0] == "sphere" else min(p[2])) + 2 * level < h]
+        thin = [p for p in parts if 2 * (p[2] if p[0] == "sphere" else min(p[2])) + 2 * level < h]
         assert thin, "a node of a part at least one cell thick was lost"
         assert (union_sdf(thin)(points) < level).all()
     assert stats.evaluated_points <= stats.dense_points
@@ -1185,23 +1535,26 @@ def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolutio
 
 _PRIMITIVES = {
     "box": lambda r: trimesh.creation.box(extents=r.uniform(0.2, 1.5, 3)),
-    "icosphere": lambda r: trimesh.creation.icosphere(subdivisions=int(r.integers(1, 3)),
-                                                      radius=r.uniform(0.2, 1.0)),
-    "cylinder": lambda r: trimesh.creation.cylinder(radius=r.uniform(0.1, 0.6),
-                                                    height=r.uniform(0.2, 1.5),
-                                                    sections=int(r.integers(6, 24))),
-    "capsule": lambda r: trimesh.creation.capsule(height=r.uniform(0.2, 1.0),
-                                                  radius=r.uniform(0.1, 0.4), count=[8, 8]),
-    "cone": lambda r: trimesh.creation.cone(radius=r.uniform(0.1, 0.6), height=r.uniform(0.2, 1.2),
-                                            sections=int(r.integers(6, 24))),
-    "annulus": lambda r: trimesh.creation.annulus(r_min=0.2, r_max=r.uniform(0.3, 0.8),
-                                                  height=r.uniform(0.1, 0.8), sections=16),
+    "icosphere": lambda r: trimesh.creation.icosphere(subdivisions=int(r.integers(1, 3)), radius=r.uniform(0.2, 1.0)),
+    "cylinder": lambda r: trimesh.creation.cylinder(
+        radius=r.uniform(0.1, 0.6), height=r.uniform(0.2, 1.5), sections=int(r.integers(6, 24))
+    ),
+    "capsule": lambda r: trimesh.creation.capsule(height=r.uniform(0.2, 1.0), radius=r.uniform(0.1, 0.4), count=[8, 8]),
+    "cone": lambda r: trimesh.creation.cone(
+        radius=r.uniform(0.1, 0.6), height=r.uniform(0.2, 1.2), sections=int(r.integers(6, 24))
+    ),
+    "annulus": lambda r: trimesh.creation.annulus(
+        r_min=0.2, r_max=r.uniform(0.3, 0.8), height=r.uniform(0.1, 0.8), sections=16
+    ),
 }
 
 
 @PROPERTY
-@given(kinds=st.lists(st.sampled_from(sorted(_PRIMITIVES)), min_size=1, max_size=3),
-       seed=st.integers(0, 2**31 - 1), scale=st.sampled_from([1e-3, 1.0, 37.0]))
+@given(
+    kinds=st.lists(st.sampled_from(sorted(_PRIMITIVES)), min_size=1, max_size=3),
+    seed=st.integers(0, 2**31 - 1),
+    scale=st.sampled_from([1e-3, 1.0, 37.0]),
+)
 def test_exporters_round_trip_random_meshes(kinds, seed, scale):
     from scipy.spatial import cKDTree
 
@@ -1216,8 +1569,9 @@ def test_exporters_round_trip_random_meshes(kinds, seed, scale):
     tm = trimesh.util.concatenate(parts)
     tm.apply_scale(scale)
     tm.merge_vertices()  # one vertex per position, so that colours are per position
-    colours = np.concatenate([rng.integers(0, 256, (len(tm.vertices), 3)),
-                              np.full((len(tm.vertices), 1), 255)], axis=1).astype(np.uint8)
+    colours = np.concatenate(
+        [rng.integers(0, 256, (len(tm.vertices), 3)), np.full((len(tm.vertices), 1), 255)], axis=1
+    ).astype(np.uint8)
     m = mesh_mod.Mesh(tm.vertices, tm.faces, colours)
     extent = float(np.abs(m.vertices).max())
     with tempfile.TemporaryDirectory() as tmp:
@@ -1225,8 +1579,9 @@ def test_exporters_round_trip_random_meshes(kinds, seed, scale):
             path = Path(tmp) / f"random.{ext}"
             size = mesh_mod.write_mesh_atomic(m, path)
             assert size == path.stat().st_size
-            assert sorted(os.listdir(tmp)) == sorted(f"random.{e}" for e in mesh_mod.EXPORTERS
-                                                     if (Path(tmp) / f"random.{e}").exists())
+            assert sorted(os.listdir(tmp)) == sorted(
+                f"random.{e}" for e in mesh_mod.EXPORTERS if (Path(tmp) / f"random.{e}").exists()
+            )
             back = trimesh.load(path, force="mesh")
             assert len(back.faces) == m.n_faces, ext
             assert len(back.vertices) == m.n_vertices, ext
@@ -1236,4 +1591,3 @@ def test_exporters_round_trip_random_meshes(kinds, seed, scale):
             if exporter.supports_color:
                 got = np.asarray(back.visual.vertex_colors)[:, :3]
                 np.testing.assert_array_equal(got, colours[idx, :3], err_msg=ext)
-

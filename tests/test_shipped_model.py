@@ -16,8 +16,9 @@ from disn_cli.runtime import DEFAULT_MODEL_DIR, read_manifest
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 
-pytestmark = pytest.mark.skipif(not (DEFAULT_MODEL_DIR / "manifest.json").exists(),
-                                reason="no shipped model in disn_cli/weights")
+pytestmark = pytest.mark.skipif(
+    not (DEFAULT_MODEL_DIR / "manifest.json").exists(), reason="no shipped model in disn_cli/weights"
+)
 
 
 def test_manifest_checks_out_and_is_small():
@@ -30,9 +31,26 @@ def test_manifest_checks_out_and_is_small():
 @pytest.mark.parametrize("name", ["chair.png", "sofa.jpg"])
 def test_bundled_example_reconstructs(tmp_path, name):
     out = tmp_path / "mesh.obj"
-    proc = subprocess.run([sys.executable, "-m", "disn_cli", "reconstruct", str(EXAMPLES / name), "-o", str(out),
-                           "--resolution", "64", "--json", "--preview", str(tmp_path / "p.png")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "disn_cli",
+            "reconstruct",
+            str(EXAMPLES / name),
+            "-o",
+            str(out),
+            "--resolution",
+            "64",
+            "--json",
+            "--preview",
+            str(tmp_path / "p.png"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     record = json.loads(proc.stdout)
     assert record["evaluations"] < record["dense_evaluations"]
@@ -45,9 +63,13 @@ def test_bundled_example_reconstructs(tmp_path, name):
     # the cube.  Model 0.4.0 scores 0.77 (chair) / 0.48 (sofa) here, model 0.3.0 0.70 / 0.42,
     # model 0.2.0 0.60 / 0.43, model 0.1.0 scored 0.22 / 0.17, so this fails on a regression to
     # the first model.
-    proc = subprocess.run([sys.executable, "-m", "disn_cli", "evaluate", str(out),
-                           str(EXAMPLES / f"{Path(name).stem}_gt.ply")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "disn_cli", "evaluate", str(out), str(EXAMPLES / f"{Path(name).stem}_gt.ply")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout
     # Seen from its estimated camera, the mesh covers most of the object's silhouette: a guard
@@ -79,16 +101,38 @@ def test_int8_precision_reconstructs_close_to_fp32(tmp_path):
     meshes = {}
     for precision in ("fp32", "int8"):
         out = tmp_path / f"{precision}.ply"
-        proc = subprocess.run([sys.executable, "-m", "disn_cli", "reconstruct", str(EXAMPLES / "chair.png"),
-                               "-o", str(out), "--resolution", "64", "--json", "--precision", precision],
-                              cwd=ROOT, capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "disn_cli",
+                "reconstruct",
+                str(EXAMPLES / "chair.png"),
+                "-o",
+                str(out),
+                "--resolution",
+                "64",
+                "--json",
+                "--precision",
+                precision,
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert proc.returncode == 0, proc.stderr
         assert json.loads(proc.stdout)["precision"] == precision
         meshes[precision] = trimesh.load(out, force="mesh")
     assert not np.array_equal(meshes["fp32"].vertices, meshes["int8"].vertices)
     iou = volume_iou(meshes["fp32"], meshes["int8"])
     assert iou >= 0.9, iou
-    proc = subprocess.run([sys.executable, "-m", "disn_cli", "evaluate", str(tmp_path / "int8.ply"),
-                           str(EXAMPLES / "chair_gt.ply")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "disn_cli", "evaluate", str(tmp_path / "int8.ply"), str(EXAMPLES / "chair_gt.ply")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout

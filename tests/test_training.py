@@ -16,9 +16,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _args(data, out, *extra):
-    return parse_args(["--data", str(data), "--out", str(out), "--preset", "tiny", "--batch", "4",
-                       "--points", "128", "--surface-points", "64", "--val-every", "2",
-                       "--val-items", "4", *extra])
+    return parse_args(
+        [
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--preset",
+            "tiny",
+            "--batch",
+            "4",
+            "--points",
+            "128",
+            "--surface-points",
+            "64",
+            "--val-every",
+            "2",
+            "--val-items",
+            "4",
+            *extra,
+        ]
+    )
 
 
 @pytest.mark.parametrize("variant", SDFConfig.VARIANTS)
@@ -65,10 +83,37 @@ def test_corrupt_checkpoint_gives_a_clear_error(tmp_path, tiny_checkpoint):  # n
 def test_ddp_two_cpu_processes(tiny_dataset, tmp_path):  # noqa: F811
     """torchrun with 2 processes on the gloo backend trains and checkpoints."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", "29517",
-           "-m", "models.train", "--data", str(tiny_dataset), "--out", str(tmp_path), "--preset", "tiny",
-           "--batch", "2", "--points", "64", "--surface-points", "32", "--steps", "2", "--val-every", "2",
-           "--val-items", "2", "--threads", "1"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc-per-node",
+        "2",
+        "--master-port",
+        "29517",
+        "-m",
+        "models.train",
+        "--data",
+        str(tiny_dataset),
+        "--out",
+        str(tmp_path),
+        "--preset",
+        "tiny",
+        "--batch",
+        "2",
+        "--points",
+        "64",
+        "--surface-points",
+        "32",
+        "--steps",
+        "2",
+        "--val-every",
+        "2",
+        "--val-items",
+        "2",
+        "--threads",
+        "1",
+    ]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr[-2000:]
     state = load_checkpoint(tmp_path / "checkpoint.pt")

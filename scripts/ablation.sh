@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Ablation at a reduced budget: SDF-only trainings of every variant (1 thread each, same
 # minutes, same data), then export each with the default run's pose network.
-#   MIN=6 runs/ablation.sh two-stream one-stream   (variants to train, run in parallel)
+#   MIN=6 scripts/ablation.sh two-stream one-stream   (variants to train, run in parallel)
 set -u
 cd "$(dirname "$0")/.."
 . .venv/bin/activate

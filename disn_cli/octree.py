@@ -110,6 +110,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -523,8 +524,150 @@ def _diagonals_cover(g: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
     return covered
 
 
+class _Certification(NamedTuple):
+    """What :func:`_certify_children` found for one level's children of refined cells."""
+
+    need: np.ndarray  # (nodes**3,) bool: nodes of uncertain children still to evaluate
+    uncertain: np.ndarray | None  # the uncertain children (cells of this level); None unless wanted
+    signed: list[np.ndarray]  # interpolated nodes given the sign of a certified child
+    n_certified: int
+
+
+def _certified_sides(
+    g_centre: np.ndarray, g_corner: np.ndarray, margin: np.ndarray, corner_margin: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) centre and (k, 8) coarse-corner values (sdf - level) of k refined cells, (k, 1)
+    margins -> (k, 8) masks of the children certified outside and inside.
+
+    A child is certified when both its exact corners are on one side and its cube is covered by
+    the two balls the slope bound clears around them (margin = L sqrt(5)/2 h, so
+    margin / (sqrt(5)/2) = L h), or, with ``corner_margin`` (the finest level), when both
+    corners are farther than that from the level.
+    """
+    covered = _two_balls_cover(g_centre[:, None], g_corner, margin * np.float32(1.0 / _TWO_CORNER_RADIUS))
+    if corner_margin is not None:
+        covered |= (np.abs(g_centre[:, None]) > corner_margin) & (np.abs(g_corner) > corner_margin)
+    outside = covered & (g_centre[:, None] > 0) & (g_corner > 0)
+    inside = covered & (g_centre[:, None] < 0) & (g_corner < 0)
+    return outside, inside
+
+
+def _sign_certified_nodes(
+    flat: np.ndarray,
+    level32: np.float32,
+    child_low: np.ndarray,
+    low: np.ndarray,
+    g_corner: np.ndarray,
+    outside: np.ndarray,
+    certified: np.ndarray,
+    margin: np.ndarray,
+) -> np.ndarray | None:
+    """Give the nodes of certified children the sign of their exact corners where their
+    interpolated values lack it; returns the nodes changed (None: none).
+
+    A certified child has no zero in the closed cell, so every node of it has that sign.  Values,
+    not only signs, are kept otherwise: they feed the interpolation of finer levels.  Only
+    parents whose corners disagree in sign can hold such values: a child's interpolated nodes
+    are trilinear in its parent's corners alone (convex weights, so they keep a sign all corners
+    share), and a certified child has the sign of its parent corner.
+    """
+    mixed_parent = _any8(g_corner <= 0) & _any8(g_corner >= 0)
+    fix = certified & mixed_parent[:, None]
+    fix_low = child_low[fix]
+    if not fix_low.size:
+        return None
+    sign = np.where(outside[fix], np.float32(1), np.float32(-1))
+    idx = (fix_low[:, None] + low[None, :]).reshape(-1)
+    s8 = np.repeat(sign, 8)
+    m8 = np.repeat(np.broadcast_to(margin, fix.shape)[fix], 8)
+    v = flat[idx] - level32
+    wrong = v * s8 <= 0
+    if not wrong.any():
+        return None
+    flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), m8[wrong])
+    return idx[wrong]
+
+
+def _certify_children(
+    flat: np.ndarray,
+    refined: np.ndarray,
+    cells: int,
+    level32: np.float32,
+    margin: np.ndarray | float,
+    corner_margin: np.ndarray | float | None,
+    want_candidates: bool,
+) -> _Certification:
+    """Certify the children of the refined cells from their exact centre and coarse corner.
+
+    Child (a, b, c) of a refined cell has its lowest node at base + low[a, b, c] and the exact
+    corners centre and base + 2 low[a, b, c] at the two ends of a diagonal.  ``flat``: this
+    level's (nodes**3,) values, centres evaluated; certified signs are written into it.
+    """
+    nodes = cells + 1
+    coarse_cells = cells // 2
+    centre_off = (nodes + 1) * nodes + 1
+    margins = np.broadcast_to(np.asarray(margin, dtype=np.float32), refined.shape)
+    corner_margins = None
+    if corner_margin is not None:
+        corner_margins = np.broadcast_to(np.asarray(corner_margin, dtype=np.float32), refined.shape)
+    low = _offsets(nodes, (0, 1))
+    need = np.zeros(nodes**3, dtype=bool)
+    uncertain_parts = []
+    signed = []
+    n_certified = 0
+    for start in range(0, refined.size, _CELL_CHUNK):
+        part = slice(start, start + _CELL_CHUNK)
+        base = _corner_lin(refined[part], coarse_cells, 2)
+        chunk_margin = margins[part, None]
+        g_centre = flat[base + centre_off] - level32
+        g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
+        cm = None if corner_margins is None else corner_margins[part, None]
+        outside, inside = _certified_sides(g_centre, g_corner, chunk_margin, cm)
+        certified = outside | inside
+        child_low = base[:, None] + low[None, :]
+        changed = _sign_certified_nodes(flat, level32, child_low, low, g_corner, outside, certified, chunk_margin)
+        if changed is not None:
+            signed.append(changed)
+        n_certified += int(np.count_nonzero(certified))
+        unc = ~certified
+        need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
+        if want_candidates:
+            uncertain_parts.append(_children(refined[part], coarse_cells).reshape(-1, 8)[unc])
+    # exact already: the coarse nodes (even, even, even) and the centres (odd, odd, odd) - every
+    # child has exactly one of each as a corner
+    cube = need.reshape(nodes, nodes, nodes)
+    cube[::2, ::2, ::2] = False
+    cube[1::2, 1::2, 1::2] = False
+    uncertain = None
+    if want_candidates:
+        uncertain = np.concatenate(uncertain_parts) if uncertain_parts else np.empty(0, dtype=np.int64)
+    return _Certification(need, uncertain, signed, n_certified)
+
+
+def _missed_sign_changes(
+    flat: np.ndarray, nodes: int, level32: np.float32, flips: np.ndarray, candidates: np.ndarray
+) -> np.ndarray:
+    """Cells around ``flips`` whose corners show a sign change and that are not candidates.
+
+    Such a cell had all its corners made exact for its neighbours, though it was certified (the
+    field is steeper there than the bound) or lies in an unrefined parent: nothing in it would
+    ever be refined.  Its sign change needs a node that flipped or whose sign a certification
+    set (certified and unrefined cells otherwise start with one sign at every corner), so the
+    cells around those (the tracing's seeds) are all there is to check.
+    """
+    cells = nodes - 1
+    around = _cells_around(flips, nodes)
+    corners = _corner_lin(around, cells, 1)[:, None] + _offsets(nodes, (0, 1))[None, :]
+    inside_now = flat[corners] < level32
+    around = around[_any8(inside_now) & ~_all8(inside_now)]
+    listed = np.zeros(cells**3, dtype=bool)
+    listed[candidates] = True
+    return around[~listed[around]]
+
+
 def _refine_level(
     grid: np.ndarray,
+    exact: np.ndarray,
     refined: np.ndarray,
     cells: int,
     stride: int,
@@ -532,138 +675,168 @@ def _refine_level(
     evaluator: _Evaluator,
     level32: np.float32,
     margin: np.ndarray | float,
+    corner_margin: np.ndarray | float | None,
     want_candidates: bool,
-    exact: np.ndarray | None = None,
-    corner_margin: np.ndarray | float | None = None,
-) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray | None]:
-    """One finer level with child certification.
+) -> tuple[np.ndarray, int, np.ndarray | None, int, np.ndarray]:
+    """One finer level with child certification and surface tracing.
 
-    grid: the (cells/2 + 1)^3 grid of the previous level; refined: its refined cells; exact:
-    that grid's exact-value mask (None: no surface tracing).  Returns (the (cells + 1)^3 grid,
-    points evaluated, the uncertain and traced children (this level's cells that the refinement
-    test sees; None unless ``want_candidates``), number of certified children, this level's
-    (nodes**3,) exact-value mask or None).  margin: per refined cell (or one for all), the
-    two-ball test's L sqrt(5)/2 h; corner_margin (the finest level): a child is also certified
-    when both its exact corners are farther than this from the level, with one sign.
+    grid / exact: the (cells/2 + 1)^3 grid of the previous level and its exact-value mask;
+    refined: its refined cells.  margin: per refined cell (or one for all), the two-ball test's
+    L sqrt(5)/2 h; corner_margin (the finest level): a child is also certified when both its
+    exact corners are farther than this from the level, with one sign.  Returns (the
+    (cells + 1)^3 grid, points evaluated, the uncertain and traced children (this level's cells
+    that the refinement test sees; None unless ``want_candidates``), number of certified
+    children, this level's (nodes**3,) exact-value mask).
     """
     nodes = cells + 1
-    coarse_cells = cells // 2
     grid = _upsample(grid)
     flat = grid.reshape(-1)
-    if exact is not None:
-        fine_exact = np.zeros((nodes,) * 3, dtype=bool)
-        fine_exact[::2, ::2, ::2] = exact
-        exact = fine_exact.reshape(-1)
-    margins = np.broadcast_to(np.asarray(margin, dtype=np.float32), refined.shape)
-    if corner_margin is not None:
-        corner_margins = np.broadcast_to(np.asarray(corner_margin, dtype=np.float32), refined.shape)
+    fine_exact = np.zeros((nodes,) * 3, dtype=bool)
+    fine_exact[::2, ::2, ::2] = exact
+    exact = fine_exact.reshape(-1)
     # step 1: the centre of every refined cell (odd, odd, odd node)
-    centre = _corner_lin(refined, coarse_cells, 2) + ((nodes + 1) * nodes + 1)
+    centre = _corner_lin(refined, cells // 2, 2) + ((nodes + 1) * nodes + 1)
     before_centre = flat[centre] - level32
     flat[centre] = evaluator(centre, nodes, stride, level_index, report=False)
-    n_centres = int(centre.size)
-    # step 2: child (a, b, c) of a refined cell has its lowest node at base + low[a, b, c] and the
-    # exact corners centre and base + 2 low[a, b, c] at the two ends of a diagonal
-    low = _offsets(nodes, (0, 1))
-    need = np.zeros(nodes**3, dtype=bool)
-    uncertain_parts = []
-    fixed_parts = []  # interpolated nodes given the sign of a certified child
-    n_certified = 0
-    for start in range(0, refined.size, _CELL_CHUNK):
-        base = _corner_lin(refined[start : start + _CELL_CHUNK], coarse_cells, 2)
-        margin = margins[start : start + _CELL_CHUNK, None]
-        g_centre = flat[base + ((nodes + 1) * nodes + 1)] - level32
-        g_corner = flat[base[:, None] + 2 * low[None, :]] - level32
-        # both exact corners on one side, and the cube covered by the two balls the slope bound
-        # clears around them (margin = L sqrt(5)/2 h, so margin / (sqrt(5)/2) = L h)
-        covered = _two_balls_cover(g_centre[:, None], g_corner, margin * np.float32(1.0 / _TWO_CORNER_RADIUS))
-        if corner_margin is not None:
-            cm = corner_margins[start : start + _CELL_CHUNK, None]
-            covered |= (np.abs(g_centre[:, None]) > cm) & (np.abs(g_corner) > cm)
-        outside = covered & (g_centre[:, None] > 0) & (g_corner > 0)
-        inside = covered & (g_centre[:, None] < 0) & (g_corner < 0)
-        certified = outside | inside
-        child_low = base[:, None] + low[None, :]
-        # certified children: no zero in the closed cell, so every node of it has the sign of
-        # its exact corners; give that sign to interpolated values that lack it (values, not
-        # signs, are kept otherwise: they feed the interpolation of finer levels).  Only
-        # parents whose corners disagree in sign can hold such values: a child's interpolated
-        # nodes are trilinear in its parent's corners alone (convex weights, so they keep a
-        # sign all corners share), and a certified child has the sign of its parent corner.
-        mixed_parent = _any8(g_corner <= 0) & _any8(g_corner >= 0)
-        fix = certified & mixed_parent[:, None]
-        fix_low = child_low[fix]
-        if fix_low.size:
-            sign = np.where(outside[fix], np.float32(1), np.float32(-1))
-            idx = (fix_low[:, None] + low[None, :]).reshape(-1)
-            s8 = np.repeat(sign, 8)
-            m8 = np.repeat(np.broadcast_to(margin, fix.shape)[fix], 8)
-            v = flat[idx] - level32
-            wrong = v * s8 <= 0
-            if wrong.any():
-                flat[idx[wrong]] = level32 + s8[wrong] * np.maximum(np.abs(v[wrong]), m8[wrong])
-                fixed_parts.append(idx[wrong])
-        n_certified += int(np.count_nonzero(certified))
-        unc = ~certified
-        need[(child_low[unc][:, None] + low[None, :]).reshape(-1)] = True
-        if want_candidates:
-            first = _children(refined[start : start + _CELL_CHUNK], coarse_cells).reshape(-1, 8)
-            uncertain_parts.append(first[unc])
-    # exact already: the coarse nodes (even, even, even) and the centres (odd, odd, odd) - every
-    # child has exactly one of each as a corner
-    cube = need.reshape(nodes, nodes, nodes)
-    cube[::2, ::2, ::2] = False
-    cube[1::2, 1::2, 1::2] = False
-    lin = np.flatnonzero(need)
-    del need, cube
+    # step 2: certify children from the centre and a coarse corner; evaluate the others' nodes
+    cert = _certify_children(flat, refined, cells, level32, margin, corner_margin, want_candidates)
+    lin = np.flatnonzero(cert.need)
     before = flat[lin] - level32
-    flat[lin] = evaluator(lin, nodes, stride, level_index, offset=n_centres)
-    candidates = (
-        np.concatenate(uncertain_parts)
-        if want_candidates and uncertain_parts
-        else (np.empty(0, dtype=np.int64) if want_candidates else None)
+    flat[lin] = evaluator(lin, nodes, stride, level_index, offset=int(centre.size))
+    n_evaluated = int(centre.size) + int(lin.size)
+    exact[centre] = True
+    exact[lin] = True
+    # step 3: trace the surface from the nodes whose exact sign differs from what the coarser
+    # levels predicted there, and from the nodes whose sign the certification set: two certified
+    # children of opposite signs (the field steeper than the bound) can share one, which then
+    # has the wrong sign for one of them, so its cells may change sign with no node ever flipping
+    flipped = np.concatenate(
+        [
+            centre[(before_centre < 0) != (flat[centre] < level32)],
+            lin[(before < 0) != (flat[lin] < level32)],
+            *cert.signed,
+        ]
     )
-    n_evaluated = n_centres + int(lin.size)
-    if exact is not None:
-        exact[centre] = True
-        exact[lin] = True
-        # nodes whose exact sign differs from what the coarser levels predicted there, and the
-        # nodes whose sign the certification set: two certified children of opposite signs
-        # (the field steeper than the bound) can share one, which then has the wrong sign for
-        # one of them, so its cells may change sign with no node ever flipping
-        flipped = np.concatenate(
-            [
-                centre[(before_centre < 0) != (flat[centre] < level32)],
-                lin[(before < 0) != (flat[lin] < level32)],
-                *fixed_parts,
-            ]
+    del before, before_centre
+    n_closed, closed_cells, flips = _close_surface(
+        flat, exact, nodes, stride, level_index, evaluator, level32, flipped, n_evaluated
+    )
+    n_evaluated += n_closed
+    candidates = cert.uncertain
+    if want_candidates:
+        # the traced cells are disjoint from the uncertain children (whose corners were all
+        # exact already) and from one another (a completed cell is never selected again)
+        candidates = np.concatenate([candidates, closed_cells])
+        if flips.size:
+            candidates = np.concatenate([candidates, _missed_sign_changes(flat, nodes, level32, flips, candidates)])
+    return grid, n_evaluated, candidates, cert.n_certified, exact
+
+
+def _plain_level(
+    grid: np.ndarray,
+    refined: np.ndarray,
+    cells: int,
+    stride: int,
+    level_index: int,
+    evaluator: _Evaluator,
+    finest: bool,
+) -> tuple[np.ndarray, int, np.ndarray | None]:
+    """One finer level without certification (``prune=False``): every node of the children of
+    refined cells, less the coarse nodes (exact, reused).  Returns (grid, points evaluated, the
+    children as this level's candidates; None at the finest level, which tests nothing)."""
+    nodes = cells + 1
+    need = np.zeros(nodes**3, dtype=bool)
+    new_nodes = _offsets(nodes, (0, 1, 2), skip_all_even=True)
+    for start in range(0, refined.size, _CELL_CHUNK):
+        first = _corner_lin(refined[start : start + _CELL_CHUNK], cells // 2, 2)
+        need[(first[:, None] + new_nodes[None, :]).reshape(-1)] = True
+    lin = np.flatnonzero(need)
+    del need
+    grid = _upsample(grid)
+    grid.reshape(-1)[lin] = evaluator(lin, nodes, stride, level_index)
+    candidates = None if finest else _children(refined, cells // 2)
+    return grid, int(lin.size), candidates
+
+
+def _needs_refinement(g: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """(k, 8) corner values (sdf - level) and (k, 1) margins L sqrt(3)/2 h -> (k,) refine mask.
+
+    min |g| <= m or a sign change is exactly lo <= m and hi >= -m, lo / hi the corners' min /
+    max (a NaN corner is ignored here: its cell is refined when its other corners say so); but
+    not when the corners share a sign and the two balls of some diagonal cover the cell.
+    """
+    refine = _any8(g <= m) & _any8(g >= -m)
+    one_sign = _all8(g > 0) | _all8(g < 0)
+    refine &= ~(one_sign & _diagonals_cover(g, m[:, 0] * np.float32(1.0 / _HALF_DIAGONAL)))
+    return refine
+
+
+def _select_refined(
+    grid: np.ndarray, candidates: np.ndarray | None, cells: int, safety_factor: float, local: bool, level32: np.float32
+) -> tuple[np.ndarray, np.ndarray | float]:
+    """The candidate cells to subdivide for the next level (their corners all exact), and their
+    slope bound (x safety_factor; 1.0 with the global bound).  No candidates: nothing, and no
+    slopes left over for the next level."""
+    if candidates is None or not candidates.size:
+        return np.empty(0, dtype=np.int64), 1.0
+    margin = np.float32(refinement_margin(cells, safety_factor) * (1.0 + 1e-6))
+    slope = local_slope(grid) if local else None
+    flat = grid.reshape(-1)
+    corner_off = _offsets(cells + 1, (0, 1))
+    keep = np.empty(candidates.size, dtype=bool)
+    for start in range(0, candidates.size, _CELL_CHUNK):  # bounded temporaries
+        part = candidates[start : start + _CELL_CHUNK]
+        corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
+        m = margin if slope is None else margin * slope[part]
+        keep[start : start + part.size] = _needs_refinement(corners - level32, np.reshape(m, (-1, 1)))
+    refined = candidates[keep]
+    return refined, (1.0 if slope is None else slope[refined])
+
+
+def _grid_settings(
+    resolution: int,
+    base_resolution: int,
+    batch_points: int,
+    safety_factor: float | None,
+    prune: bool,
+    bound: str,
+    finest_safety_factor: float | None,
+) -> tuple[bool, float, float]:
+    """Check :func:`evaluate_grid`'s arguments; returns (local bound?, safety_factor,
+    finest_safety_factor) with the defaults filled in."""
+    if bound not in ("local", "lipschitz"):
+        raise ValueError(f"bound must be 'local' or 'lipschitz', got {bound!r}")
+    local = bound == "local"
+    if safety_factor is None:
+        safety_factor = LOCAL_SAFETY_FACTOR if local else DEFAULT_SAFETY_FACTOR
+    if finest_safety_factor is None:
+        finest_safety_factor = FINEST_SAFETY_FACTOR if local else safety_factor
+    if local and not prune:
+        raise ValueError("prune=False (the plain octree) needs bound='lipschitz'")
+    _check_args(resolution, batch_points)
+    if local and int(base_resolution) < min(MIN_LOCAL_BASE_RESOLUTION, int(resolution)):
+        raise ValueError(
+            f"bound='local' needs base_resolution >= {MIN_LOCAL_BASE_RESOLUTION} "
+            f"(or the resolution itself), got {base_resolution}"
         )
-        del before, before_centre, fixed_parts
-        n_closed, closed_cells, flips = _close_surface(
-            flat, exact, nodes, stride, level_index, evaluator, level32, flipped, n_evaluated
-        )
-        n_evaluated += n_closed
-        if want_candidates and closed_cells.size:
-            # disjoint from the uncertain children (whose corners were all exact already) and
-            # from one another (a completed cell is never selected again)
-            candidates = np.concatenate([candidates, closed_cells])
-        if want_candidates and flips.size:
-            # A cell whose corners all became exact for its neighbours and show a sign change,
-            # though it was certified (the field is steeper there than the bound) or lies in an
-            # unrefined parent: nothing in it would ever be refined.  Its sign change needs a
-            # node that flipped or whose sign a certification set (certified and unrefined
-            # cells otherwise start with one sign at every corner), so the cells around those
-            # (the tracing's seeds) are all there is to check.
-            around = _cells_around(flips, nodes)
-            corners = _corner_lin(around, cells, 1)[:, None] + low[None, :]
-            inside_now = flat[corners] < level32
-            around = around[_any8(inside_now) & ~_all8(inside_now)]
-            listed = np.zeros(cells**3, dtype=bool)
-            listed[candidates] = True
-            missed = around[~listed[around]]
-            if missed.size:
-                candidates = np.concatenate([candidates, missed])
-    return grid, n_evaluated, candidates, n_certified, exact
+    if not (safety_factor > 0 and finest_safety_factor > 0):
+        raise ValueError(f"safety factors must be > 0, got {safety_factor}, {finest_safety_factor}")
+    return local, safety_factor, finest_safety_factor
+
+
+def _certification_margins(
+    cells: int, refined_slope: np.ndarray | float, finest: bool, safety_factor: float, finest_safety_factor: float
+) -> tuple[np.ndarray | float, np.ndarray | float | None]:
+    """(two-ball margin, equal-radii corner margin or None) for certifying a level's children.
+
+    The finest level's two-ball test takes :data:`FINEST_COVER_FACTOR` in place of a larger
+    ``safety_factor`` (never below ``finest_safety_factor``) and adds the corner rule.
+    """
+    factor = max(finest_safety_factor, min(safety_factor, FINEST_COVER_FACTOR)) if finest else safety_factor
+    margin = certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope
+    if not finest:
+        return margin, None
+    return margin, certification_margin(cells, finest_safety_factor) * (1.0 + 1e-6) * refined_slope
 
 
 def evaluate_grid(
@@ -706,30 +879,16 @@ def evaluate_grid(
     Returns (grid, stats): grid is (resolution+1,)*3 float32 indexed [ix, iy, iz], exact sdf_fn
     values at evaluated nodes and trilinear interpolation of the coarser level elsewhere.
     """
-    if bound not in ("local", "lipschitz"):
-        raise ValueError(f"bound must be 'local' or 'lipschitz', got {bound!r}")
-    local = bound == "local"
-    if safety_factor is None:
-        safety_factor = LOCAL_SAFETY_FACTOR if local else DEFAULT_SAFETY_FACTOR
-    if finest_safety_factor is None:
-        finest_safety_factor = FINEST_SAFETY_FACTOR if local else safety_factor
-    if local and not prune:
-        raise ValueError("prune=False (the plain octree) needs bound='lipschitz'")
-    _check_args(resolution, batch_points)
-    if local and int(base_resolution) < min(MIN_LOCAL_BASE_RESOLUTION, int(resolution)):
-        raise ValueError(
-            f"bound='local' needs base_resolution >= {MIN_LOCAL_BASE_RESOLUTION} "
-            f"(or the resolution itself), got {base_resolution}"
-        )
-    if not (safety_factor > 0 and finest_safety_factor > 0):
-        raise ValueError(f"safety factors must be > 0, got {safety_factor}, {finest_safety_factor}")
+    local, safety_factor, finest_safety_factor = _grid_settings(
+        resolution, base_resolution, batch_points, safety_factor, prune, bound, finest_safety_factor
+    )
     levels = level_resolutions(resolution, base_resolution)
     evaluator = _Evaluator(sdf_fn, resolution, batch_points, progress, len(levels))
     level32 = np.float32(level)
     stats = OctreeStats(evaluated_points=0, dense_points=grid_nodes(resolution) ** 3)
 
     grid = np.empty((0, 0, 0), dtype=np.float32)
-    candidates: np.ndarray | None = None  # linear indices of the cells tested at this level
+    exact: np.ndarray | None = None  # the level's exact-value mask (prune only)
     refined = np.empty(0, dtype=np.int64)  # linear indices of the cells subdivided
     refined_slope: np.ndarray | float = 1.0  # slope bound of each refined cell (x safety_factor)
     for li, cells in enumerate(levels):
@@ -737,79 +896,26 @@ def evaluate_grid(
         sdf0 = evaluator.sdf_seconds
         nodes = cells + 1
         stride = resolution // cells
+        finest = li + 1 == len(levels)
         n_certified = 0
-        if li == 0:
+        n_candidates = 8 * int(refined.size)
+        if li == 0:  # the dense coarsest level
             grid = evaluator(None, nodes, stride, li).reshape(nodes, nodes, nodes)
             exact = np.ones((nodes,) * 3, dtype=bool) if prune else None
             evaluated = nodes**3
             n_candidates = cells**3
-            candidates = np.arange(n_candidates, dtype=np.int64) if len(levels) > 1 else None
+            candidates = None if finest else np.arange(n_candidates, dtype=np.int64)
         elif prune:
-            finest = li + 1 == len(levels)
-            factor = max(finest_safety_factor, min(safety_factor, FINEST_COVER_FACTOR)) if finest else safety_factor
-            margin = certification_margin(cells, factor) * (1.0 + 1e-6) * refined_slope
+            margin, corner_margin = _certification_margins(
+                cells, refined_slope, finest, safety_factor, finest_safety_factor
+            )
             grid, evaluated, candidates, n_certified, exact = _refine_level(
-                grid,
-                refined,
-                cells,
-                stride,
-                li,
-                evaluator,
-                level32,
-                margin,
-                want_candidates=not finest,
-                exact=exact,
-                corner_margin=(certification_margin(cells, finest_safety_factor) * (1.0 + 1e-6) * refined_slope)
-                if finest
-                else None,
+                grid, exact, refined, cells, stride, li, evaluator, level32, margin, corner_margin, not finest
             )
             exact = exact.reshape((nodes,) * 3)
-            n_candidates = 8 * int(refined.size)
         else:
-            # Nodes of the children of refined cells, less the coarse nodes (exact, reused).
-            need = np.zeros(nodes**3, dtype=bool)
-            new_nodes = _offsets(nodes, (0, 1, 2), skip_all_even=True)
-            for start in range(0, refined.size, _CELL_CHUNK):
-                first = _corner_lin(refined[start : start + _CELL_CHUNK], cells // 2, 2)
-                need[(first[:, None] + new_nodes[None, :]).reshape(-1)] = True
-            lin = np.flatnonzero(need)
-            del need
-            grid = _upsample(grid)
-            grid.reshape(-1)[lin] = evaluator(lin, nodes, stride, li)
-            evaluated = int(lin.size)
-            del lin
-            n_candidates = 8 * int(refined.size)
-            # The finest level tests nothing; only the count is reported.
-            candidates = _children(refined, cells // 2) if li + 1 < len(levels) else None
-
-        refined = np.empty(0, dtype=np.int64)
-        refined_slope = 1.0  # (a level with no candidates refines nothing: no stale slopes)
-        if candidates is not None and candidates.size:
-            # (8, K) corner values of the candidate cells, all exact.  With lo/hi the min/max of
-            # sdf - level over the corners, min |sdf - level| <= margin or a sign change is
-            # exactly lo <= margin and hi >= -margin.
-            margin = np.float32(refinement_margin(cells, safety_factor) * (1.0 + 1e-6))
-            slope = local_slope(grid) if local else None
-            flat = grid.reshape(-1)
-            corner_off = _offsets(nodes, (0, 1))
-            keep = np.empty(candidates.size, dtype=bool)
-            for start in range(0, candidates.size, _CELL_CHUNK):  # bounded temporaries
-                part = candidates[start : start + _CELL_CHUNK]
-                corners = flat[_corner_lin(part, cells, 1)[:, None] + corner_off[None, :]]
-                m = margin if slope is None else margin * slope[part]
-                m = np.reshape(m, (-1, 1))
-                g = corners - level32
-                # min |g| <= m or a sign change: lo <= m and hi >= -m, lo / hi the corners' min / max
-                # (a NaN corner is ignored here: its cell is refined when its other corners say so)
-                refine = _any8(g <= m) & _any8(g >= -m)
-                # nor when one sign and the two balls of some diagonal cover the cell (m is
-                # L sqrt(3)/2 h here; unequal corners: 3 % fewer evaluations on the table)
-                one_sign = _all8(g > 0) | _all8(g < 0)
-                refine &= ~(one_sign & _diagonals_cover(g, m[:, 0] * np.float32(1.0 / _HALF_DIAGONAL)))
-                keep[start : start + part.size] = refine
-            refined = candidates[keep]
-            refined_slope = 1.0 if slope is None else slope[refined]
-
+            grid, evaluated, candidates = _plain_level(grid, refined, cells, stride, li, evaluator, finest)
+        refined, refined_slope = _select_refined(grid, candidates, cells, safety_factor, local, level32)
         stats.evaluated_points += evaluated
         stats.per_level.append(
             {

@@ -442,10 +442,15 @@ def test_wrong_output_size_and_bad_arguments():
     np.testing.assert_array_equal(grid > 0, evaluate_dense(SHAPES["sphere"], 64)[0] > 0)
 
 
-def test_bookkeeping_is_cheap():
-    evaluate_grid(SHAPES["sphere"], RES)  # warm up
-    _, stats = evaluate_grid(SHAPES["sphere"], RES)
-    assert stats.bookkeeping_seconds < 1.0  # ~0.01-0.02 s measured; generous for loaded CI
+def test_bookkeeping_runs_in_few_steps():
+    """The work outside sdf_fn is vectorised per step, not per node: the dense coarsest level is
+    one call and each finer level at most three (the refined cells' centres, the uncertain
+    children's nodes, a surface-tracing round), in batches as full as the points allow.  Its
+    time is measured by bench/bench_octree_fields.py (bookkeeping seconds), not here."""
+    for name, field in SHAPES.items():
+        rec = Recorder(field)
+        _, stats = evaluate_grid(rec, RES)
+        assert len(rec.batches) <= 1 + 3 * (len(stats.per_level) - 1), name
 
 
 # ----------------------------------------------------------------------------- the two bounds
@@ -619,8 +624,8 @@ def test_sign_changes_have_exact_ends_when_the_bound_is_too_low(case):
 
 
 def test_a_level_with_no_candidates_refines_nothing_after_it():
-    """When no cell of a level is refined, the next levels have nothing to do (the slope array
-    of the level before used to be kept, and its size crashed the next level)."""
+    """When no cell of a level is refined, the next levels have nothing to do (and no slope
+    array of the level before is carried over: its size would not match the next level's)."""
 
     def field(p):
         return (np.linalg.norm(p, axis=1) + 0.03).astype(np.float32)  # no surface; refined near 0

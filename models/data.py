@@ -4,7 +4,8 @@ On-disk layout (docs/DATA.md describes it in full)::
 
     DATA/
       dataset.json                 how it was made: source, seed, regime, size, views, counts
-      splits.json                  {"train": [shape ids], "val": [...], "test": [...]}
+      splits.json                  {"train": [shape ids], "val": [...], "test": [...], "heldout": [...]}
+      families.json                {shape id: family variant (procedural) or null (imported)}
       <category>/<shape_id>/
         mesh.ply                   normalised watertight mesh (object frame), per-face colours
         samples.npz                points (N, 3) float32, sdf (N,) float32, scheme
@@ -23,6 +24,7 @@ Commands::
     python -m models.data generate --out DIR --per-category N --views V --size 137 --regime easy --seed S
     python -m models.data import-meshes MESH_DIR --out DIR --category chair --views V
     python -m models.data import-shapenet SHAPENET_DIR --renderings R2N2_DIR --out DIR
+    python -m models.data index DIR          (re)write splits.json / families.json / dataset.json
     python -m models.data preview DIR -o sheet.png
 """
 
@@ -48,12 +50,94 @@ from disn_cli import conventions as cv
 
 DATASET_VERSION = 1
 DEPTH_UNITS_PER_OBJECT = 10000.0
+
+# ---------------------------------------------------------------------------------------------
+# splits: the one owner of the split rule (procedural seeds, imported stems, held-out families)
+
+#: Fractions of the seed rule: a shape number n goes by n % SPLIT_MODULUS to train, val, test
+#: in this order of residues (0-7 train, 8 val, 9 test).
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.1, "test": 0.1}
+SPLIT_MODULUS = 10
+#: Every split of splits.json; "heldout" holds the procedural shapes of a held-out family.
+SPLITS = (*SPLIT_FRACTIONS, "heldout")
+#: Imported shape folders end in ``_<crc32(stem) % SHAPE_NUMBER_MOD>`` (5 digits).
+SHAPE_NUMBER_MOD = 100000
+
+#: Per category, the family never trained on: (rule, text) matched against the shape's variant
+#: (``make_shape(category, seed).metadata["variant"]``); rules: prefix, suffix, contains, equals.
+HELDOUT_FAMILIES: dict[str, tuple[str, str]] = {
+    "airplane": ("equals", "fighter"),
+    "bench": ("prefix", "frame/"),
+    "cabinet": ("prefix", "shelves/"),
+    "car": ("equals", "pickup"),
+    "chair": ("prefix", "sled/"),
+    "display": ("equals", "crt"),
+    "lamp": ("contains", "/tripod/"),
+    "loudspeaker": ("equals", "column"),
+    "rifle": ("equals", "shotgun"),
+    "sofa": ("prefix", "sectional/"),
+    "table": ("suffix", "/pedestal"),
+    "telephone": ("equals", "feature"),
+    "watercraft": ("equals", "submarine"),
+}
+_MATCHERS = {
+    "prefix": str.startswith,
+    "suffix": str.endswith,
+    "contains": lambda variant, text: text in variant,
+    "equals": str.__eq__,
+}
+
+
+def _residue_splits() -> tuple[str, ...]:
+    table = []
+    for name, fraction in SPLIT_FRACTIONS.items():
+        table += [name] * round(fraction * SPLIT_MODULUS)
+    if len(table) != SPLIT_MODULUS:
+        raise ValueError(f"SPLIT_FRACTIONS {SPLIT_FRACTIONS} are not multiples of 1/{SPLIT_MODULUS}")
+    return tuple(table)
+
+
+_RESIDUE_SPLITS = _residue_splits()
 
 
 def split_of(seed: int) -> str:
-    """Split of a procedural shape, by its seed: test if seed % 10 == 9, val if 8, else train."""
-    return {9: "test", 8: "val"}.get(seed % 10, "train")
+    """Split of a shape number (a procedural seed, or an imported stem's crc32 number) by the
+    seed rule: ``SPLIT_FRACTIONS`` over ``seed % SPLIT_MODULUS`` (9 test, 8 val, else train)."""
+    return _RESIDUE_SPLITS[seed % SPLIT_MODULUS]
+
+
+def shape_number(stem: str) -> int:
+    """crc32 of an imported shape's (sanitised) stem mod 100000: its folder suffix and split."""
+    return zlib.crc32(stem.encode("utf-8")) % SHAPE_NUMBER_MOD
+
+
+def split_of_stem(stem: str) -> str:
+    """Split of an imported shape: the seed rule on :func:`shape_number` (never held out)."""
+    return split_of(shape_number(stem))
+
+
+def is_heldout_family(category: str, variant: str | None) -> bool:
+    """True when a procedural shape's variant belongs to its category's held-out family."""
+    rule = HELDOUT_FAMILIES.get(category)
+    if rule is None or variant is None:
+        return False
+    kind, text = rule
+    return bool(_MATCHERS[kind](variant, text))
+
+
+def split_of_shape(category: str, seed: int, variant: str | None) -> str:
+    """Split of one shape: "heldout" for a held-out family, else the seed rule.
+
+    ``variant``: the procedural family variant, None for an imported shape (seed rule only).
+    """
+    return "heldout" if is_heldout_family(category, variant) else split_of(seed)
+
+
+def procedural_variant(category: str, seed: int) -> str:
+    """The family variant the generator draws for (category, seed) (builds the shape: 15-60 ms)."""
+    from models.shapes import make_shape
+
+    return make_shape(category, seed).metadata["variant"]
 
 
 def shape_rng(*keys) -> np.random.Generator:
@@ -201,40 +285,98 @@ def write_shape(
         (tmp / "views.json").write_text(json.dumps({"views": records}, indent=1))
 
 
-def _generate_one(job) -> tuple[str, float]:
+def _generate_one(job) -> tuple[str, str | None, float]:
+    """(shape id, family variant or None when the shape was already there, seconds)."""
     root, category, seed, views, size_px, regime, scheme, aux = job
     from models.shapes import make_shape
 
     t0 = time.perf_counter()
-    shape_id = f"{category}_{seed:05d}"
-    shape_dir = Path(root) / category / shape_id
+    shape_id = f"{category}/{category}_{seed:05d}"
+    shape_dir = Path(root) / shape_id
     if (shape_dir / "views.json").exists():
-        return shape_id, 0.0
+        return shape_id, None, 0.0
     mesh = make_shape(category, seed)
     write_shape(
         mesh, shape_dir, shape_rng("views", category, seed, regime), views, size_px, regime, scheme=scheme, aux=aux
     )
-    return shape_id, time.perf_counter() - t0
+    return shape_id, mesh.metadata["variant"], time.perf_counter() - t0
 
 
-def write_index(root: Path, meta: dict) -> dict:
-    """(Re)write dataset.json and splits.json from the finished shape folders."""
-    splits = {name: [] for name in SPLIT_FRACTIONS}
+def _write_json_atomic(path: Path, value) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(json.dumps(value, indent=1))
+    os.replace(tmp, path)
+
+
+def _procedural_seed(category: str, folder_name: str) -> int | None:
+    """The seed of a folder named like the generator's ``<category>_<seed:05d>``, else None."""
+    from models.shapes import CATEGORIES
+
+    prefix, _, number = folder_name.rpartition("_")
+    if category in CATEGORIES and prefix == category and len(number) == 5 and number.isdigit():
+        return int(number)
+    return None
+
+
+def write_index(root: Path, meta: dict, families: dict[str, str | None] | None = None) -> dict:
+    """(Re)write splits.json, families.json and dataset.json from the finished shape folders.
+
+    Re-runnable on any data set folder (``python -m models.data index DIR``).  families.json maps
+    every shape id to its family variant (procedural shapes) or null (imported shapes); known
+    entries come from ``families``, then from the existing families.json, and a folder named
+    ``<category>_<seed:05d>`` of a procedural category that is in neither is rebuilt with
+    :func:`procedural_variant`.  Shapes of a held-out family go to "heldout", the others by the
+    seed rule on the folder's number (:func:`split_of_shape`).
+    """
+    root = Path(root)
+    known: dict[str, str | None] = {}
+    if (root / "families.json").exists():
+        known.update(json.loads((root / "families.json").read_text()))
+    known.update(families or {})
+    splits: dict[str, list[str]] = {name: [] for name in SPLITS}
+    found: dict[str, str | None] = {}
     for views_file in sorted(root.glob("*/*/views.json")):
         shape_dir = views_file.parent
         if shape_dir.name.startswith("."):  # a temp folder of a killed run
             continue
-        seed = int(shape_dir.name.rsplit("_", 1)[1])
-        splits[split_of(seed)].append(f"{shape_dir.parent.name}/{shape_dir.name}")
-    (root / "splits.json").write_text(json.dumps(splits, indent=1))
+        category = shape_dir.parent.name
+        shape_id = f"{category}/{shape_dir.name}"
+        number = int(shape_dir.name.rsplit("_", 1)[1])
+        if shape_id in known:
+            variant = known[shape_id]
+        else:
+            seed = _procedural_seed(category, shape_dir.name)
+            variant = None if seed is None else procedural_variant(category, seed)
+        found[shape_id] = variant
+        splits[split_of_shape(category, number, variant)].append(shape_id)
+    _write_json_atomic(root / "splits.json", splits)
+    _write_json_atomic(root / "families.json", found)
     meta = {
         **meta,
         "version": DATASET_VERSION,
         "conventions_version": cv.CONVENTIONS_VERSION,
+        "split_rule": {
+            "seed_fractions": SPLIT_FRACTIONS,
+            "seed_modulus": SPLIT_MODULUS,
+            "heldout_families": {c: list(rule) for c, rule in HELDOUT_FAMILIES.items()},
+            "imported": f"seed rule on crc32(stem) % {SHAPE_NUMBER_MOD}, the folder name's number",
+        },
         "counts": {k: len(v) for k, v in splits.items()},
     }
-    (root / "dataset.json").write_text(json.dumps(meta, indent=1))
+    _write_json_atomic(root / "dataset.json", meta)
     return meta
+
+
+def reindex(root: Path) -> dict:
+    """Rewrite the index of an existing data set folder, keeping dataset.json's other fields."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such folder")
+    meta = {}
+    if (root / "dataset.json").exists():
+        meta = json.loads((root / "dataset.json").read_text())
+    meta.pop("counts", None)
+    return write_index(root, meta)
 
 
 def generate(
@@ -262,9 +404,12 @@ def generate(
         (str(out), c, seed + i, views, size_px, regime, scheme, aux) for i in range(per_category) for c in categories
     ]
     t0 = time.perf_counter()
+    families = {}
     with Progress(transient=False) as progress, ProcessPoolExecutor(jobs) as pool:
         task = progress.add_task("shapes", total=len(work))
-        for _ in pool.map(_generate_one, work, chunksize=1):
+        for shape_id, variant, _seconds in pool.map(_generate_one, work, chunksize=1):
+            if variant is not None:
+                families[shape_id] = variant
             progress.advance(task)
     seconds = time.perf_counter() - t0
     meta = {
@@ -278,7 +423,7 @@ def generate(
         "categories": categories,
         "generation_seconds_last_run": round(seconds, 1),
     }
-    return write_index(out, meta)
+    return write_index(out, meta, families)
 
 
 def preview(root: Path, output: Path, per_category: int = 6, view: int = 0) -> None:
@@ -324,6 +469,8 @@ def main(argv=None) -> int:
     g.add_argument("--jobs", type=int, default=2)
     g.add_argument("--scheme", choices=["bands", "gaussian"], default="bands")
     g.add_argument("--no-aux", action="store_true", help="skip depth/normal/albedo images")
+    x = sub.add_parser("index", help="rewrite splits.json / families.json / dataset.json of a data set folder")
+    x.add_argument("root", type=Path)
     p = sub.add_parser("preview", help="contact sheet PNG of a data set")
     p.add_argument("root", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
@@ -346,6 +493,13 @@ def main(argv=None) -> int:
             not args.no_aux,
         )
         print(json.dumps(meta["counts"]), f"in {meta['generation_seconds_last_run']} s")
+    elif args.command == "index":
+        try:
+            meta = reindex(args.root)
+        except FileNotFoundError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        print(json.dumps(meta["counts"]))
     elif args.command == "preview":
         preview(args.root, args.output, args.per_category)
         print(args.output)

@@ -31,10 +31,10 @@ Shape ids and splits
     stem = the file stem with every character outside ``[A-Za-z0-9_-]`` replaced by ``_``
     (when two files of one category give the same stem, they use their file name with the
     extension instead, then their path relative to MESH_DIR); NNNNN = ``crc32(stem) % 100000``.
-    The number makes :func:`models.data.write_index` work unchanged: it puts a shape in
-    ``test`` when ``NNNNN % 10 == 9``, ``val`` when 8, else ``train``, i.e. a deterministic
-    80/10/10 split by the crc32 of the stem (the same model gets the same split in every run
-    and data set).
+    :func:`models.data.write_index` applies the seed rule to the number: ``test`` when
+    ``NNNNN % 10 == 9``, ``val`` when 8, else ``train``, i.e. a deterministic 80/10/10 split by
+    the crc32 of the stem (the same model gets the same split in every run and data set);
+    imported shapes have no family and are never put in ``heldout``.
     ShapeNet shapes use the model id as stem: ``chair/<model_id>_<NNNNN>``.
 
 ShapeNet (``import-shapenet``)
@@ -67,7 +67,6 @@ import re
 import shutil
 import sys
 import time
-import zlib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -77,12 +76,11 @@ from PIL import Image
 
 from disn_cli import camera
 from disn_cli import conventions as cv
+from models.data import SHAPE_NUMBER_MOD, shape_number, split_of_stem  # noqa: F401 - the split rule's owner
 
 MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
 #: Albedo of faces without any colour information (the renderer's own default).
 NEUTRAL_GREY = (200, 200, 200, 255)
-#: Shape folders end in ``_<crc32(stem) % SHAPE_NUMBER_MOD>`` (5 digits).
-SHAPE_NUMBER_MOD = 100000
 #: Z-up -> Y-up: (x, y, z) -> (x, z, -y), a proper rotation.
 Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 #: Warn when a copied 3D-R2N2 view's silhouette and ours overlap less than this (IoU).
@@ -103,21 +101,9 @@ def sanitize(name: str) -> str:
     return re.sub(r"_+", "_", clean) or "mesh"
 
 
-def shape_number(stem: str) -> int:
-    """crc32 of the (sanitised) stem mod 100000: the folder suffix that decides the split."""
-    return zlib.crc32(stem.encode("utf-8")) % SHAPE_NUMBER_MOD
-
-
 def shape_folder_name(stem: str) -> str:
     """``<stem>_<NNNNN>``, parsed back by :func:`models.data.write_index`."""
     return f"{stem}_{shape_number(stem):05d}"
-
-
-def split_of_stem(stem: str) -> str:
-    """The split :func:`models.data.write_index` will give this stem (80/10/10 by crc32)."""
-    from models.data import split_of
-
-    return split_of(shape_number(stem))
 
 
 def synset_names() -> dict[str, str]:
@@ -447,8 +433,11 @@ def _run_jobs(jobs: list[dict], workers: int, out: Path, meta: dict, skipped: in
         except (OSError, ValueError):
             previous = {}
     previous.pop("counts", None)
+    imported = {r["shape_id"]: None for r in results if r["status"] in ("imported", "present")}
     index = data.write_index(
-        out, {**previous, **meta, "import_seconds_last_run": round(seconds, 1), "import_counts_last_run": counts}
+        out,
+        {**previous, **meta, "import_seconds_last_run": round(seconds, 1), "import_counts_last_run": counts},
+        families=imported,
     )
     print(
         f"imported {counts['imported']}, already present {counts['present']}, "
@@ -559,7 +548,6 @@ def import_meshes(
         "regime": regime,
         "up": up,
         "seed": seed,
-        "split_rule": "crc32(stem) % 100000 in the folder name; % 10: 9 test, 8 val, else train",
     }
     return _run_jobs(work, jobs, out, meta)
 
@@ -669,7 +657,6 @@ def import_shapenet(
         "regime": regime,
         "seed": seed,
         "layouts": layouts,
-        "split_rule": "crc32(model_id) % 100000 in the folder name; % 10: 9 test, 8 val, else train",
     }
     return _run_jobs(work, jobs, out, meta, skipped=missing)
 

@@ -2,6 +2,7 @@
 splits, atomic and resumable generation."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -9,8 +10,9 @@ import trimesh
 from PIL import Image
 
 from disn_cli import camera
-from models import sdf
+from models import data, sdf
 from models.data import generate, split_of, view_camera
+from models.shapes import CATEGORIES, make_shape
 from tests.fixtures_data import TINY_CATEGORIES, tiny_dataset  # noqa: F401
 
 
@@ -31,12 +33,23 @@ def _silhouette(mesh, K, RT, size, supersample=4):
 
 def test_layout_and_splits(tiny_dataset):  # noqa: F811
     meta = json.loads((tiny_dataset / "dataset.json").read_text())
-    assert meta["counts"] == {"train": 16, "val": 2, "test": 2}
+    # seeds 0-9: chairs 4 and 8 are sleds, tables 1 and 3 pedestals (held out); 9 test, 8 val
+    assert meta["counts"] == {"train": 13, "val": 1, "test": 2, "heldout": 4}
     splits = json.loads((tiny_dataset / "splits.json").read_text())
-    all_ids = splits["train"] + splits["val"] + splits["test"]
+    assert list(splits) == ["train", "val", "test", "heldout"]
+    all_ids = [s for ids in splits.values() for s in ids]
     assert len(all_ids) == len(set(all_ids)) == 20
+    assert sorted(splits["heldout"]) == [
+        "chair/chair_00004",
+        "chair/chair_00008",
+        "table/table_00001",
+        "table/table_00003",
+    ]
     for sid in splits["test"]:
         assert split_of(int(sid.rsplit("_", 1)[1])) == "test"
+    families = json.loads((tiny_dataset / "families.json").read_text())
+    assert sorted(families) == sorted(all_ids)
+    assert families["chair/chair_00004"] == make_shape("chair", 4).metadata["variant"] == "sled/slats_v"
     shape = tiny_dataset / splits["train"][0]
     for f in (
         "mesh.ply",
@@ -148,3 +161,69 @@ def test_generation_is_deterministic_and_resumes(tmp_path, tiny_dataset):  # noq
     assert (other / "lamp" / "lamp_00003" / "views.json").read_text() == first
     records = json.loads(first)["views"]
     assert any(np.abs(r["shift"]).max() > 0 for r in records)  # the hard regime shifts
+
+
+def test_split_rule():
+    assert data.SPLIT_FRACTIONS == {"train": 0.8, "val": 0.1, "test": 0.1}
+    assert [split_of(n) for n in range(20)] == (["train"] * 8 + ["val", "test"]) * 2
+    assert data.SPLITS == ("train", "val", "test", "heldout")
+    assert set(data.HELDOUT_FAMILIES) == set(CATEGORIES)
+    # a sled chair lands in heldout whatever its seed's split
+    variant = make_shape("chair", 4).metadata["variant"]
+    assert variant.startswith("sled/") and data.split_of_shape("chair", 4, variant) == "heldout"
+    for seed in (0, 3, 9):  # legs chairs keep the seed rule
+        variant = make_shape("chair", seed).metadata["variant"]
+        assert data.split_of_shape("chair", seed, variant) == split_of(seed)
+    cases = {
+        ("table", "dining/round/pedestal"): True,
+        ("table", "dining/pedestal/legs"): False,
+        ("lamp", "floor/tripod/drum"): True,
+        ("lamp", "tripod"): False,
+        ("airplane", "fighter"): True,
+        ("airplane", "fighter/x"): False,
+        ("bench", "frame/solid"): True,
+        ("bench", "legs/frame"): False,
+        ("chair", None): False,  # imported shapes have no family
+        ("giraffe", "sled/solid"): False,
+    }
+    for (category, variant), held in cases.items():
+        assert data.is_heldout_family(category, variant) is held, (category, variant)
+    assert data.split_of_shape("chair", 19, None) == "test"
+
+
+def test_index_rewrites_an_existing_set(tiny_dataset, tmp_path, capsys):  # noqa: F811
+    """``index`` on a copy of a generated set in the pre-family layout (splits without "heldout",
+    no families.json) and one imported shape: held-out families move out, the rest keeps the
+    seed rule, dataset.json keeps its other fields, and a second run reads families.json."""
+    root = tmp_path / "set"
+    for views in tiny_dataset.glob("*/*/views.json"):
+        target = root / views.relative_to(tiny_dataset)
+        target.parent.mkdir(parents=True)
+        shutil.copyfile(views, target)
+    imported = root / "chair" / "armchair_12349"
+    imported.mkdir()
+    shutil.copyfile(next(tiny_dataset.glob("chair/*/views.json")), imported / "views.json")
+    old = json.loads((tiny_dataset / "dataset.json").read_text())
+    old.pop("split_rule")
+    old["counts"] = {"train": 16, "val": 2, "test": 2}
+    (root / "dataset.json").write_text(json.dumps(old))
+    (root / "splits.json").write_text(json.dumps({"train": [], "val": [], "test": []}))
+
+    assert data.main(["index", str(root)]) == 0
+    assert json.loads(capsys.readouterr().out) == {"train": 13, "val": 1, "test": 3, "heldout": 4}
+    splits = json.loads((root / "splits.json").read_text())
+    assert splits == {**json.loads((tiny_dataset / "splits.json").read_text()), "test": splits["test"]}
+    assert sorted(splits["test"]) == ["chair/armchair_12349", "chair/chair_00009", "table/table_00009"]
+    families = json.loads((root / "families.json").read_text())
+    assert families["chair/armchair_12349"] is None
+    assert families["table/table_00001"] == make_shape("table", 1).metadata["variant"]
+    meta = json.loads((root / "dataset.json").read_text())
+    assert meta["views"] == old["views"] and meta["source"] == "procedural"
+    assert meta["split_rule"]["heldout_families"]["chair"] == ["prefix", "sled/"]
+
+    # a second run takes the families from families.json (no shape is rebuilt)
+    families["table/table_00002"] = "dining/rect/pedestal"
+    (root / "families.json").write_text(json.dumps(families))
+    assert data.main(["index", str(root)]) == 0
+    assert "table/table_00002" in json.loads((root / "splits.json").read_text())["heldout"]
+    assert data.main(["index", str(tmp_path / "missing")]) == 2

@@ -12,6 +12,7 @@ from PIL import Image
 from disn_cli import camera
 from models import data, sdf
 from models.data import generate, split_of, view_camera
+from models.data.__main__ import main as data_main
 from models.shapes import CATEGORIES, make_shape
 from tests.fixtures_data import TINY_CATEGORIES, tiny_dataset  # noqa: F401
 
@@ -209,7 +210,7 @@ def test_index_rewrites_an_existing_set(tiny_dataset, tmp_path, capsys):  # noqa
     (root / "dataset.json").write_text(json.dumps(old))
     (root / "splits.json").write_text(json.dumps({"train": [], "val": [], "test": []}))
 
-    assert data.main(["index", str(root)]) == 0
+    assert data_main(["index", str(root)]) == 0
     assert json.loads(capsys.readouterr().out) == {"train": 13, "val": 1, "test": 3, "heldout": 4}
     splits = json.loads((root / "splits.json").read_text())
     assert splits == {**json.loads((tiny_dataset / "splits.json").read_text()), "test": splits["test"]}
@@ -224,6 +225,6 @@ def test_index_rewrites_an_existing_set(tiny_dataset, tmp_path, capsys):  # noqa
     # a second run takes the families from families.json (no shape is rebuilt)
     families["table/table_00002"] = "dining/rect/pedestal"
     (root / "families.json").write_text(json.dumps(families))
-    assert data.main(["index", str(root)]) == 0
+    assert data_main(["index", str(root)]) == 0
     assert "table/table_00002" in json.loads((root / "splits.json").read_text())["heldout"]
-    assert data.main(["index", str(tmp_path / "missing")]) == 2
+    assert data_main(["index", str(tmp_path / "missing")]) == 2

@@ -1,4 +1,4 @@
-"""models.importers: import-meshes and import-shapenet (+ 3D-R2N2 renderings) on real files.
+"""models.data.importers: import-meshes and import-shapenet (+ 3D-R2N2 renderings) on real files.
 
 The fake ShapeNet tree and its 3D-R2N2 renderings are built here in tmp_path: meshes from
 trimesh.creation (and the odedstein cube of ../shared/data when present, read in place), views
@@ -19,7 +19,9 @@ from scipy.spatial import cKDTree
 
 from disn_cli import camera
 from disn_cli import conventions as cv
-from models import data, importers
+from models import data
+from models.data import importers
+from models.data.__main__ import main as data_main
 from models.render import Lighting, Renderer
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -34,7 +36,7 @@ CYL_RADIUS, CYL_HALF, CYL_OFFSET = 0.18, 0.4, np.array([-0.03, 0.02, 0.05])
 
 
 def _run(argv, capsys) -> tuple[int, str, str]:
-    rc = data.main(argv)
+    rc = data_main(argv)
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -126,7 +128,7 @@ def imported(shapenet):
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        rc = data.main(
+        rc = data_main(
             [
                 "import-shapenet",
                 str(shapenet["sn"]),

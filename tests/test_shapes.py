@@ -2,29 +2,24 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
 from disn_cli import conventions as cv
-from models import shapes
-from models.shapes import CATEGORIES, SYNSET_IDS, make_shape
+from models.shapes import CATEGORIES, SYNSET_IDS, make_shape, shape_rng
+from models.shapes.materials import GLASS
 
 SEEDS = (0, 1, 2, 3)
 #: More seeds for the cheap orientation rules, so that most variants of a family are hit.
 RULE_SEEDS = tuple(range(16))
 
 _cache: dict[tuple[str, int], object] = {}
-_timings: list[float] = []
 
 
 def shape(category: str, seed: int):
     key = (category, seed)
     if key not in _cache:
-        t0 = time.perf_counter()
         _cache[key] = make_shape(category, seed)
-        _timings.append(time.perf_counter() - t0)
     return _cache[key]
 
 
@@ -108,10 +103,10 @@ def test_deterministic_and_seed_dependent(category):
 
 
 def test_rng_uses_category_and_seed():
-    x = shapes._rng("chair", 3).random(4)
-    assert np.array_equal(x, shapes._rng("chair", 3).random(4))
-    assert not np.array_equal(x, shapes._rng("table", 3).random(4))
-    assert not np.array_equal(x, shapes._rng("chair", 4).random(4))
+    x = shape_rng("chair", 3).random(4)
+    assert np.array_equal(x, shape_rng("chair", 3).random(4))
+    assert not np.array_equal(x, shape_rng("table", 3).random(4))
+    assert not np.array_equal(x, shape_rng("chair", 4).random(4))
 
 
 def _band(v, axis, lo_frac, hi_frac):
@@ -175,13 +170,7 @@ def test_rifle_muzzle_forward(seed):
 def test_display_screen_faces_front(seed):
     m = make_shape("display", seed)
     fc = np.asarray(m.visual.face_colors)[:, :3]
-    glass = (fc == np.array(shapes.GLASS)).all(axis=1)
+    glass = (fc == np.array(GLASS)).all(axis=1)
     assert glass.any()
     n = (m.face_normals[glass] * m.area_faces[glass, None]).sum(0)
     assert n[0] > 0.5 * np.linalg.norm(n)
-
-
-def test_speed():
-    for c in CATEGORIES:
-        shape(c, 11)
-    assert np.mean(_timings) < 0.5

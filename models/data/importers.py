@@ -1,6 +1,6 @@
 """Import of external meshes and of ShapeNet (+ 3D-R2N2 renderings) into the data set layout.
 
-Both importers write the per-shape layout of :mod:`models.data` (``mesh.ply``, ``samples.npz``,
+Both importers write the per-shape layout of :mod:`models.data.layout` (``mesh.ply``, ``samples.npz``,
 ``eval.npz``, ``views.json``, ``views/``) atomically (hidden temp folder, then rename), so a
 killed run leaves nothing half-written and a rerun skips every shape whose ``views.json``
 exists.  Frames and units: :mod:`disn_cli.conventions`.
@@ -31,7 +31,7 @@ Shape ids and splits
     stem = the file stem with every character outside ``[A-Za-z0-9_-]`` replaced by ``_``
     (when two files of one category give the same stem, they use their file name with the
     extension instead, then their path relative to MESH_DIR); NNNNN = ``crc32(stem) % 100000``.
-    :func:`models.data.write_index` applies the seed rule to the number: ``test`` when
+    :func:`models.data.layout.write_index` applies the seed rule to the number: ``test`` when
     ``NNNNN % 10 == 9``, ``val`` when 8, else ``train``, i.e. a deterministic 80/10/10 split by
     the crc32 of the stem (the same model gets the same split in every run and data set);
     imported shapes have no family and are never put in ``heldout``.
@@ -76,7 +76,17 @@ from PIL import Image
 
 from disn_cli import camera
 from disn_cli import conventions as cv
-from models.data import SHAPE_NUMBER_MOD, shape_number, split_of_stem  # noqa: F401 - the split rule's owner
+from models.data.layout import (
+    SHAPE_NUMBER_MOD,  # noqa: F401 - part of this module's interface: the folder-number rule
+    atomic_shape_dir,
+    shape_number,
+    shape_rng,
+    split_of_stem,  # noqa: F401 - part of this module's interface: the split of a stem
+    write_index,
+    write_mesh_and_samples,
+    write_shape,
+)
+from models.data.views import write_aux_images
 
 MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
 #: Albedo of faces without any colour information (the renderer's own default).
@@ -102,7 +112,7 @@ def sanitize(name: str) -> str:
 
 
 def shape_folder_name(stem: str) -> str:
-    """``<stem>_<NNNNN>``, parsed back by :func:`models.data.write_index`."""
+    """``<stem>_<NNNNN>``, parsed back by :func:`models.data.layout.write_index`."""
     return f"{stem}_{shape_number(stem):05d}"
 
 
@@ -284,12 +294,11 @@ def r2n2_views(render_dir: Path, limit: int) -> list[tuple[int, tuple, Path]]:
 def write_r2n2_shape(
     mesh: trimesh.Trimesh, shape_dir: Path, rng, views: list, centre, scale, aux: bool = True
 ) -> list[dict]:
-    """Like :func:`models.data.write_shape` (atomic, soup SDF), with 3D-R2N2 views copied in.
+    """Like :func:`models.data.layout.write_shape` (atomic, soup SDF), with 3D-R2N2 views copied in.
 
     ``views``: :func:`r2n2_views` output; ``centre``, ``scale``: the normalisation of ``mesh``
     from the raw ShapeNet v1 coordinates the renderings were made of.  Returns the records.
     """
-    from models.data import atomic_shape_dir, write_aux_images, write_mesh_and_samples
     from models.render import Lighting, Renderer
 
     with atomic_shape_dir(shape_dir) as tmp:
@@ -354,13 +363,11 @@ def _result(job, status, message="", seconds=0.0, **extra) -> dict:
 
 
 def _run_job(job: dict) -> dict:
-    from models import data
-
     shape_dir = Path(job["out"]) / job["shape_id"]
     if (shape_dir / "views.json").exists():
         return _result(job, "present")
     t0 = time.perf_counter()
-    rng = data.shape_rng(job["kind"], job["shape_id"], job["regime"], job["seed"])
+    rng = shape_rng(job["kind"], job["shape_id"], job["regime"], job["seed"])
     try:
         mesh, centre, scale, method = normalise(load_mesh(Path(job["file"]), job.get("up", "y")))
     except BadMesh as e:
@@ -377,7 +384,7 @@ def _run_job(job: dict) -> dict:
             extra["views_source"] = "r2n2"
             extra["min_mask_iou"] = min(r["mask_iou"] for r in records)
         else:
-            data.write_shape(
+            write_shape(
                 mesh, shape_dir, rng, job["views"], job["size"], job["regime"], sdf_method=method, aux=job["aux"]
             )
             extra["views_source"] = "rendered"
@@ -393,8 +400,6 @@ def _run_jobs(jobs: list[dict], workers: int, out: Path, meta: dict, skipped: in
 
     ``skipped``: inputs already skipped (and reported) before any job was made.
     """
-    from models import data
-
     counts = {"imported": 0, "present": 0, "skipped": skipped, "failed": 0}
     results = []
     t0 = time.perf_counter()
@@ -434,7 +439,7 @@ def _run_jobs(jobs: list[dict], workers: int, out: Path, meta: dict, skipped: in
             previous = {}
     previous.pop("counts", None)
     imported = {r["shape_id"]: None for r in results if r["status"] in ("imported", "present")}
-    index = data.write_index(
+    index = write_index(
         out,
         {**previous, **meta, "import_seconds_last_run": round(seconds, 1), "import_counts_last_run": counts},
         families=imported,

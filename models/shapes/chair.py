@@ -1,0 +1,243 @@
+"""Chairs: four legs, pedestal or sled bases; solid, framed, slatted or spindle backs; arms.
+
+``build(rng, assembly)`` adds the parts of one object and returns its variant."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.materials import DARK, RGB, RUBBER, fabric_rgb, metal_rgb, plastic_rgb, wood_rgb
+from models.shapes.parts import splayed_legs
+from models.shapes.primitives import (
+    Manifold,
+    bar,
+    box,
+    cyl,
+    extrude,
+    rbox,
+    revolve,
+    rot_z,
+    rrect,
+    softbox,
+    sphere,
+    tube,
+    vec,
+)
+
+
+def _chair_back(rng, assembly: Assembly, kind, Wb, hb, bt, col_frame, col_panel, x0, y0, tilt):
+    """Chair back in a local frame (x thickness, y up from the seat top, z across), placed at
+    (x0, y0) and tilted back by `tilt` degrees."""
+    parts: list[tuple[Manifold, RGB]] = []
+    pw = uniform(rng, 0.03, 0.055)  # post width
+    if kind == "solid":
+        r = uniform(rng, 0.0, min(0.25, Wb / 2, hb / 2))
+        parts.append((rbox((0, hb / 2, 0), (bt, hb, Wb), r, "x"), col_panel))
+    elif kind == "frame":
+        r = uniform(rng, 0.0, min(0.2, Wb / 2, hb / 2))
+        outer = rrect(Wb, hb, r)
+        fw = uniform(rng, 0.05, 0.1)
+        hole_h = hb - 2 * fw - uniform(rng, 0.0, 0.3) * hb
+        inner = rrect(Wb - 2 * fw, max(hole_h, 0.08), max(r - fw, 0.0) + uniform(rng, 0, 0.05))
+        hole_h = max(hole_h, 0.08)
+        inner = inner.translate((0.0, hb - fw - hole_h / 2))
+        panel = extrude(outer.translate((0.0, hb / 2)) - inner, "zy", -bt / 2, bt / 2)
+        parts.append((panel, col_panel))
+    else:
+        zpost = Wb / 2 - pw / 2
+        y_start = -0.03
+        for sz in (-1, 1):
+            parts.append((box((0, (hb + y_start) / 2, sz * zpost), (bt, hb - y_start, pw)), col_frame))
+        rail_h = uniform(rng, 0.05, 0.14)
+        top_rail = box((0, hb - rail_h / 2, 0), (bt * 0.9, rail_h, Wb - 0.01))
+        if kind in ("slats_v", "spindle"):
+            parts.append((top_rail, col_frame))
+            low = 0.0
+            if rng.random() < 0.5:
+                lr = uniform(rng, 0.03, 0.06)
+                low = uniform(rng, 0.05, 0.18)
+                parts.append((box((0, low + lr / 2, 0), (bt * 0.9, lr, Wb - 0.01)), col_frame))
+                low += lr / 2
+            n = int(rng.integers(3, 8)) if kind == "slats_v" else int(rng.integers(4, 10))
+            inner = Wb - 2 * pw
+            sw = uniform(rng, 0.03, min(0.09, inner / n * 0.6)) if kind == "slats_v" else 0.0
+            for i in range(n):
+                z = -inner / 2 + inner * (i + 0.5) / n
+                if kind == "slats_v":
+                    s = box((0, (low + hb - rail_h / 2) / 2, z), (bt * 0.5, hb - rail_h / 2 - low, sw))
+                else:
+                    s = cyl((0, low - 0.01, z), (0, hb - rail_h / 2, z), uniform(rng, 0.011, 0.018), seg=10)
+                parts.append((s, col_panel if kind == "slats_v" else col_frame))
+        else:  # horizontal slats / ladder back
+            n = int(rng.integers(2, 6))
+            sh = uniform(rng, 0.04, 0.1)
+            lo = uniform(rng, 0.15, 0.45) * hb
+            for i in range(n):
+                y = hb - sh / 2 - (hb - lo - sh) * i / max(n - 1, 1)
+                parts.append((box((0, y, 0), (bt * 0.6, sh, Wb - 0.01)), col_panel))
+    # hidden tongue into the seat, so the tilted back always joins it
+    parts.append(
+        (
+            box((0, -0.01, 0), (bt * 0.8, 0.04, Wb * 0.6)),
+            col_panel if kind == "solid" else col_frame,
+        )
+    )
+    assembly.add_all(parts, rot_z(tilt), (x0, y0, 0.0))
+
+
+def build(rng, assembly: Assembly) -> str:
+    W = uniform(rng, 0.85, 1.1)
+    D = uniform(rng, 0.8, 1.05)
+    H = uniform(rng, 0.8, 1.0)
+    t = uniform(rng, 0.04, 0.11)
+    base = pick(rng, ["legs", "pedestal", "sled"], [0.65, 0.23, 0.12])
+    wood = wood_rgb(rng)
+    if base == "legs":
+        leg_col = wood if rng.random() < 0.65 else metal_rgb(rng)
+    else:
+        leg_col = metal_rgb(rng, [0, 1, 2, 3])
+    upholstered = rng.random() < (0.85 if base == "pedestal" else 0.45)
+    if upholstered:
+        seat_col = fabric_rgb(rng)
+    else:
+        seat_col = wood if (leg_col == wood or rng.random() < 0.5) else plastic_rgb(rng)
+    ys = H - t
+    if upholstered:
+        assembly.add(softbox((0, H - t / 2, 0), (D, t, W), min(t / 2 - 0.004, 0.05)), seat_col)
+    else:
+        assembly.add(rbox((0, H - t / 2, 0), (D, t, W), uniform(rng, 0.0, 0.12)), seat_col)
+
+    if base == "legs":
+        lt = uniform(rng, 0.035, 0.07)
+        round_ = rng.random() < 0.5
+        taper = uniform(rng, 0.55, 0.9) if rng.random() < 0.5 else 1.0
+        inset = uniform(rng, 0.0, 0.07)
+        splay = uniform(rng, 0.01, 0.07) if rng.random() < 0.3 else 0.0
+        xl, zl = D / 2 - lt / 2 - inset, W / 2 - lt / 2 - inset
+        tops = [(sx * xl, ys + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+        bots = splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
+        st = pick(rng, [None, "H", "box", "side"], [0.35, 0.2, 0.3, 0.15])
+        if st is not None:
+            f = uniform(rng, 0.15, 0.4)
+            y = f * ys
+            mid = [(vec(b) * (1 - f) + vec(p) * f) for b, p in zip(bots, tops, strict=True)]
+            sr = uniform(rng, 0.011, 0.018)
+            fb = {(int(np.sign(p[0])), int(np.sign(p[2]))): p for p in mid}
+            for p in fb.values():
+                p[1] = y
+            pairs = []
+            if st in ("box", "side"):
+                pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)])]
+            if st == "box":
+                pairs += [(fb[(1, -1)], fb[(1, 1)]), (fb[(-1, -1)], fb[(-1, 1)])]
+            if st == "H":
+                a = (fb[(-1, -1)] + fb[(1, -1)]) / 2
+                b = (fb[(-1, 1)] + fb[(1, 1)]) / 2
+                pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)]), (a, b)]
+            for a, b in pairs:
+                assembly.add(cyl(a, b, sr, seg=10), leg_col)
+        if leg_col == wood and rng.random() < 0.6:
+            ah = uniform(rng, 0.04, 0.09)
+            at = 0.022
+            yA = ys - ah / 2 + 0.002
+            assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+            assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+            assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
+            assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
+    elif base == "pedestal":
+        r = uniform(rng, 0.025, 0.045)
+        hub_y = uniform(rng, 0.08, 0.13)
+        assembly.add(cyl((0, hub_y, 0), (0, ys + 0.01, 0), r, seg=18), leg_col)
+        assembly.add(cyl((0, hub_y, 0), (0, hub_y + uniform(rng, 0.15, 0.3), 0), r * 1.6, seg=18), leg_col)
+        assembly.add(box((0, ys - 0.02, 0), (0.25, 0.05, 0.22)), DARK)
+        if rng.random() < 0.75:
+            n = 5
+            Ra = uniform(rng, 0.32, 0.45)
+            aw = uniform(rng, 0.035, 0.055)
+            wheels = rng.random() < 0.8
+            ph = uniform(rng, 0, 72)
+            assembly.add(cyl((0, hub_y - 0.03, 0), (0, hub_y + 0.04, 0), r * 1.9, seg=18), leg_col)
+            for i in range(n):
+                a = np.radians(ph + 360 * i / n)
+                d = np.array([np.cos(a), 0, np.sin(a)])
+                end = d * Ra + np.array([0, 0.07 if wheels else 0.03, 0])
+                assembly.add(bar((0, hub_y, 0), end, aw, aw * 0.8), leg_col)
+                if wheels:
+                    assembly.add(cyl(end, end - (0, 0.035, 0), 0.012, seg=8), DARK)
+                    wr = 0.03
+                    c = end * (1, 0, 1) + (0, wr, 0) + d * 0.01
+                    e = np.array([-np.sin(a), 0.0, np.cos(a)]) * 0.0175
+                    assembly.add(cyl(c - e, c + e, wr, seg=14), RUBBER)
+                else:
+                    assembly.add(sphere(end * (1, 0, 1) + (0, 0.02, 0), 0.025, 10), DARK)
+        else:
+            Rd = uniform(rng, 0.25, 0.38)
+            prof = [
+                (0, 0),
+                (Rd, 0),
+                (Rd * 0.92, 0.03),
+                (r * 1.8, hub_y * 0.6),
+                (r * 1.8, hub_y + 0.03),
+                (0, hub_y + 0.03),
+            ]
+            assembly.add(revolve(prof, "y", seg=40), leg_col)
+    else:  # sled / cantilever tubes
+        tr = uniform(rng, 0.012, 0.02)
+        zl = W / 2 - uniform(rng, 0.02, 0.08)
+        xf, xr = D / 2 - uniform(rng, 0.03, 0.12), -D / 2 + uniform(rng, 0.03, 0.12)
+        for sz in (-1, 1):
+            z = sz * zl
+            pts = [
+                (xf, ys + 0.01, z),
+                (xf + uniform(rng, 0, 0.08), tr, z),
+                (xr - 0.03, tr, z),
+                (xr, ys + 0.01, z),
+            ]
+            assembly.add(tube(pts, tr, 10), leg_col)
+        assembly.add(cyl((xr, ys - 0.02, -zl), (xr, ys - 0.02, zl), tr, seg=10), leg_col)
+        assembly.add(cyl((xf, ys - 0.02, -zl), (xf, ys - 0.02, zl), tr, seg=10), leg_col)
+
+    kind = pick(rng, ["solid", "slats_v", "slats_h", "spindle", "frame"], [0.35, 0.17, 0.17, 0.13, 0.18])
+    if base == "pedestal" and kind in ("spindle", "slats_v"):
+        kind = "solid"
+    Wb = W * uniform(rng, 0.8, 1.0)
+    hb = uniform(rng, 0.6, 1.15)
+    bt = uniform(rng, 0.03, 0.08) if kind in ("solid", "frame") else uniform(rng, 0.03, 0.05)
+    tilt = uniform(rng, 0.0, 16.0)
+    gap = uniform(rng, 0.05, 0.2) if (kind == "solid" and rng.random() < 0.3) else 0.0
+    col_panel = seat_col if (upholstered or kind in ("solid", "frame")) else wood
+    col_frame = leg_col if (kind != "solid") else col_panel
+    if upholstered and kind in ("slats_v", "slats_h", "spindle"):
+        col_frame = leg_col
+        col_panel = seat_col
+    x0 = -D / 2 + bt / 2 + uniform(rng, 0.0, 0.03)
+    if gap > 0:
+        for sz in (-1, 1):
+            assembly.add(box((x0, H + gap / 2, sz * Wb * 0.3), (bt * 0.7, gap + 0.04, 0.05)), leg_col)
+    _chair_back(rng, assembly, kind, Wb, hb, bt, col_frame, col_panel, x0, H + gap - 0.005, tilt)
+
+    if rng.random() < 0.35:  # arm rests
+        ha = uniform(rng, 0.18, 0.3)
+        aw = uniform(rng, 0.045, 0.08)
+        ath = uniform(rng, 0.025, 0.045)
+        xa1 = D / 2 - uniform(rng, 0.02, 0.15)
+        xa0 = x0 - np.tan(np.radians(tilt)) * ha - 0.01
+        za = W / 2 - aw / 2 + uniform(rng, 0.0, 0.01)
+        zsup = min(za, W / 2 - 0.035)
+        arm_col = seat_col if (upholstered and rng.random() < 0.5) else leg_col
+        for sz in (-1, 1):
+            assembly.add(rbox(((xa0 + xa1) / 2, H + ha, sz * za), (xa1 - xa0, ath, aw), aw / 2.5), arm_col)
+            xs = xa1 - uniform(rng, 0.04, 0.15)
+            assembly.add(
+                cyl(
+                    (xs, H - t / 2, sz * zsup),
+                    (xs, H + ha, sz * zsup),
+                    uniform(rng, 0.013, 0.02),
+                    seg=12,
+                ),
+                leg_col,
+            )
+            xb = x0 + 0.04
+            assembly.add(cyl((xb, H - t / 2, sz * zsup), (xb, H + ha, sz * zsup), 0.015, seg=10), leg_col)
+    return f"{base}/{kind}"

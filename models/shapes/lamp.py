@@ -1,0 +1,195 @@
+"""Lamps: desk, table, floor, arc and pendant lamps; cone, dome, drum and torchiere shades.
+
+``build(rng, assembly)`` adds the parts of one object and returns its variant."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.materials import DARK, fabric_rgb, jitter, metal_rgb, plastic_rgb, wood_rgb
+from models.shapes.primitives import Vec, box, cyl, cyl_axis, rbox, revolve, rot_z, sphere, transformed, tube, vec
+
+
+def _shade_shell(kind: str, rb: float, rt: float, h: float, t: float) -> list[tuple[float, float]]:
+    """(radius, height) band of a lamp shade of thickness t; y from 0 (bottom) to h."""
+    if kind == "dome":
+        ph = np.linspace(0, np.pi / 2 * 0.95, 12)
+        outer = [(rb * np.sin(a), h * np.cos(a)) for a in ph]
+        inner = [(max(rb - t, 0.0) * np.sin(a), (h - t) * np.cos(a)) for a in ph[::-1]]
+        return [(0.0, h)] + outer[1:] + inner[:-1] + [(0.0, h - t)]
+    return [(rb - t, 0.0), (rb, 0.0), (rt, h), (rt - t, h)]
+
+
+def _add_shade(rng, assembly: Assembly, c: Vec, kind: str, rb, rt, h, t, col, spoke_col, spokes=True):
+    """Lamp shade (a shell of thickness t) with its bottom rim at c; spokes to a socket."""
+    c = vec(c)
+    prof = _shade_shell(kind, rb, rt, h, t)
+    m = revolve(prof, "y", (0, 0, 0), 40)
+    assembly.add(m.translate(tuple(c)), col)
+    if kind != "dome" and spokes:
+        yspk = c[1] + h - 0.02
+        rs = rt - t / 2
+        for i in range(3):
+            a = 2 * np.pi * i / 3 + 0.5
+            assembly.add(
+                cyl(
+                    (c[0], yspk, c[2]),
+                    (c[0] + rs * np.cos(a), yspk, c[2] + rs * np.sin(a)),
+                    0.01,
+                    seg=8,
+                ),
+                spoke_col,
+            )
+        assembly.add(cyl((c[0], yspk - 0.05, c[2]), (c[0], yspk + 0.02, c[2]), 0.025, seg=12), spoke_col)
+        assembly.add(sphere((c[0], yspk - 0.08, c[2]), 0.045, 14), (250, 248, 235))
+
+
+def build(rng, assembly: Assembly) -> str:
+    kind = pick(rng, ["table", "floor", "desk", "arc", "pendant"], [0.34, 0.2, 0.22, 0.12, 0.12])
+    metal = metal_rgb(rng)
+    shade_col = pick(rng, [jitter(rng, (240, 232, 210), 8), fabric_rgb(rng), metal, plastic_rgb(rng)])
+    sk = pick(rng, ["cone", "drum", "dome"])
+    t = uniform(rng, 0.02, 0.026)
+    if kind in ("table", "floor"):
+        H = uniform(rng, 0.9, 1.3) if kind == "table" else uniform(rng, 1.7, 2.1)
+        btype = pick(
+            rng,
+            ["disc", "square", "vase", "tripod"],
+            [0.4, 0.2, 0.3 if kind == "table" else 0.0, 0.1],
+        )
+        base_col = (
+            metal
+            if rng.random() < 0.5
+            else pick(rng, [wood_rgb(rng), plastic_rgb(rng), jitter(rng, (200, 200, 190), 20)])
+        )
+        rb = uniform(rng, 0.25, 0.42) if kind == "table" else uniform(rng, 0.22, 0.35)
+        if sk == "dome":
+            rt, hs = rb, rb * uniform(rng, 0.6, 0.9)
+        elif sk == "drum":
+            rt, hs = rb * uniform(rng, 0.9, 1.0), uniform(rng, 0.2, 0.4)
+        else:
+            rt, hs = rb * uniform(rng, 0.5, 0.8), uniform(rng, 0.2, 0.4)
+        pr = uniform(rng, 0.012, 0.025)
+        if btype == "disc":
+            br, bh = uniform(rng, 0.15, 0.3), uniform(rng, 0.025, 0.07)
+            assembly.add(
+                revolve([(0, 0), (br, 0), (br, bh * 0.6), (br * 0.8, bh), (0, bh)], "y", seg=40),
+                base_col,
+            )
+            y_base = bh
+        elif btype == "square":
+            bs, bh = uniform(rng, 0.25, 0.45), uniform(rng, 0.03, 0.08)
+            assembly.add(rbox((0, bh / 2, 0), (bs, bh, bs), 0.02), base_col)
+            y_base = bh
+        elif btype == "vase":
+            vr, vh = uniform(rng, 0.12, 0.25), uniform(rng, 0.3, 0.55)
+            ys = np.linspace(0, vh, 16)
+            pk = uniform(rng, 0.3, 0.6)
+            rr = vr * (0.45 + 0.55 * np.sin(np.pi * np.clip(ys / vh / (2 * pk) if pk else 0, 0, 1)) ** 0.8)
+            rr = np.minimum(rr, vr)
+            rr[-1] = max(pr * 2, 0.04)
+            prof = [(0.0, 0.0)] + [(float(a), float(b)) for a, b in zip(rr, ys, strict=True)] + [(0.0, vh)]
+            assembly.add(revolve(prof, "y", seg=36), base_col)
+            y_base = vh
+        else:
+            y_base = uniform(rng, 0.3, 0.6) * (H - hs)
+            for i in range(3):
+                a = 2 * np.pi * i / 3
+                assembly.add(
+                    cyl((0.3 * np.cos(a), 0, 0.3 * np.sin(a)), (0, y_base + 0.02, 0), 0.016, seg=10),
+                    base_col,
+                )
+            assembly.add(sphere((0, y_base, 0), 0.035, 12), base_col)
+        ysh = H - hs
+        assembly.add(cyl((0, y_base - 0.01, 0), (0, ysh + hs - 0.01, 0), pr, seg=12), metal)
+        if kind == "floor" and rng.random() < 0.3:  # torchiere bowl opening up
+            _add_shade(
+                rng,
+                assembly,
+                (0, H - hs, 0),
+                "cone",
+                rb * 0.35,
+                rb * 1.1,
+                hs * 0.7,
+                t,
+                shade_col,
+                metal,
+                False,
+            )
+            assembly.add(cyl((0, H - hs - 0.02, 0), (0, H - hs + 0.04, 0), rb * 0.35, seg=24), shade_col)
+            return f"{kind}/{btype}/torchiere"
+        _add_shade(rng, assembly, (0, ysh, 0), sk, rb, rt, hs, t, shade_col, metal)
+        if sk == "dome":
+            assembly.add(cyl((0, ysh + hs - t - 0.04, 0), (0, ysh + hs - t * 0.5, 0), 0.03, seg=12), metal)
+        return f"{kind}/{btype}/{sk}"
+    if kind == "desk":
+        bcol = metal if rng.random() < 0.6 else plastic_rgb(rng)
+        br, bh = uniform(rng, 0.18, 0.28), uniform(rng, 0.03, 0.06)
+        if rng.random() < 0.6:
+            assembly.add(revolve([(0, 0), (br, 0), (br * 0.95, bh), (0, bh)], "y", (-0.3, 0, 0), 36), bcol)
+        else:
+            assembly.add(rbox((-0.3, bh / 2, 0), (br * 1.8, bh, br * 1.6), 0.04), bcol)
+        p0 = np.array([-0.3, bh, 0.0])
+        a1, l1 = np.radians(uniform(rng, -25, 20)), uniform(rng, 0.5, 0.8)
+        p1 = p0 + l1 * np.array([np.sin(a1), np.cos(a1), 0.0])
+        a2, l2 = np.radians(uniform(rng, 50, 100)), uniform(rng, 0.45, 0.75)
+        p2 = p1 + l2 * np.array([np.sin(a2), np.cos(a2), 0.0])
+        ar = uniform(rng, 0.012, 0.02)
+        twin = rng.random() < 0.5
+        for a, b in ((p0, p1), (p1, p2)):
+            if twin:
+                for sz in (-1, 1):
+                    assembly.add(cyl(a + (0, 0, sz * 0.025), b + (0, 0, sz * 0.025), ar * 0.8, seg=10), metal)
+            else:
+                assembly.add(cyl(a, b, ar, seg=10), metal)
+        for p in (p0 + (0, 0.02, 0), p1):
+            assembly.add(cyl_axis(p, "z", 0.09 if twin else 0.06, 0.03, seg=16), bcol)
+        assembly.add(cyl_axis(p2, "z", 0.09 if twin else 0.06, 0.025, seg=16), bcol)
+        hk = pick(rng, ["cone", "dome"])
+        hr = uniform(rng, 0.12, 0.2)
+        hh = uniform(rng, 0.15, 0.25)
+        tilt = uniform(rng, 10, 50)
+        prof = _shade_shell(hk, hr, hr * 0.35, hh, t)
+        head = revolve(prof, "y", (0, 0, 0), 32)
+        if hk == "cone":
+            head = head + cyl((0, hh - 0.01, 0), (0, hh + 0.04, 0), hr * 0.35, seg=20)
+        head = head.translate((0, -hh + 0.012, 0))
+        assembly.add(transformed(head, rot_z(tilt), p2), shade_col)
+        assembly.add(transformed(sphere((0, -hh * 0.45, 0), 0.04, 12), rot_z(tilt), p2), (250, 248, 235))
+        assembly.add(transformed(cyl((0, -hh * 0.45, 0), (0, 0.0, 0), 0.02, seg=10), rot_z(tilt), p2), metal)
+        return f"desk/{hk}"
+    if kind == "arc":
+        bcol = metal_rgb(rng, [1, 2, 4]) if rng.random() < 0.5 else jitter(rng, (235, 235, 230), 10)
+        bs = uniform(rng, 0.25, 0.4)
+        bx = -uniform(rng, 0.5, 0.8)
+        if rng.random() < 0.5:
+            assembly.add(box((bx, 0.06, 0), (bs, 0.12, bs * 0.7)), bcol)
+        else:
+            assembly.add(cyl((bx, 0, 0), (bx, 0.08, 0), bs * 0.6, seg=32), bcol)
+        top = uniform(rng, 1.6, 2.0)
+        reach = uniform(rng, 1.1, 1.5)
+        pts = []
+        for tt in np.linspace(0, 1, 14):
+            ang = np.pi / 2 * tt * 1.15
+            y = 0.05 + (top - 0.05) * np.sin(ang) / np.sin(np.pi / 2 * 1.15)
+            pts.append((bx + reach * (1 - np.cos(ang)) * 0.9, y, 0.0))
+        pts = [np.array(p) for p in pts]
+        assembly.add(tube(pts, uniform(rng, 0.014, 0.02), 10), metal)
+        end = pts[-1]
+        hr = uniform(rng, 0.18, 0.3)
+        _add_shade(rng, assembly, end - (0, hr * 0.75 + 0.02, 0), "dome", hr, hr, hr * 0.75, t, shade_col, metal)
+        assembly.add(cyl(end - (0, 0.05, 0), end + (0, 0.01, 0), 0.025, seg=12), metal)
+        return "arc"
+    # pendant
+    ct = 2.0
+    assembly.add(cyl((0, ct - 0.04, 0), (0, ct, 0), uniform(rng, 0.1, 0.18), seg=32), metal)
+    rb = uniform(rng, 0.25, 0.5)
+    hs = uniform(rng, 0.2, 0.4) if sk != "dome" else rb * uniform(rng, 0.5, 0.9)
+    rt = rb * (uniform(rng, 0.3, 0.7) if sk == "cone" else 1.0)
+    ysh = uniform(rng, 0.3, 1.0)
+    assembly.add(cyl((0, ysh + hs - 0.05, 0), (0, ct - 0.02, 0), 0.011, seg=8), DARK)
+    _add_shade(rng, assembly, (0, ysh, 0), sk, rb, rt, hs, t, shade_col, metal)
+    if sk == "dome":
+        assembly.add(cyl((0, ysh + hs - t - 0.04, 0), (0, ysh + hs + 0.02, 0), 0.03, seg=12), metal)
+    return f"pendant/{sk}"

@@ -1,0 +1,110 @@
+"""The category registry: names, ShapeNet synsets, builders and :func:`make_shape`.
+
+A new category is one module with ``build(rng, assembly) -> variant`` plus one line in
+``GENERATORS`` (and its synset in ``SYNSET_IDS``).
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Callable
+
+import numpy as np
+import trimesh
+
+from models.shapes import (
+    airplane,
+    bench,
+    cabinet,
+    car,
+    chair,
+    display,
+    lamp,
+    loudspeaker,
+    rifle,
+    sofa,
+    table,
+    telephone,
+    watercraft,
+)
+from models.shapes.builder import Assembly
+
+CATEGORIES: tuple[str, ...] = (
+    "airplane",
+    "bench",
+    "cabinet",
+    "car",
+    "chair",
+    "display",
+    "lamp",
+    "loudspeaker",
+    "rifle",
+    "sofa",
+    "table",
+    "telephone",
+    "watercraft",
+)
+
+
+#: ShapeNet Core synset (WordNet offset) of each category, as in 3D-R2N2's 13-class split.
+SYNSET_IDS: dict[str, str] = {
+    "airplane": "02691156",
+    "bench": "02828884",
+    "cabinet": "02933112",
+    "car": "02958343",
+    "chair": "03001627",
+    "display": "03211117",
+    "lamp": "03636649",
+    "loudspeaker": "03691459",
+    "rifle": "04090263",
+    "sofa": "04256520",
+    "table": "04379243",
+    "telephone": "04401088",
+    "watercraft": "04530566",
+}
+
+
+def shape_rng(category: str, seed: int) -> np.random.Generator:
+    entropy = [zlib.crc32(category.encode("utf-8")), int(seed) % (1 << 64)]
+    return np.random.default_rng(np.random.SeedSequence(entropy))
+
+
+def make_shape(category: str, seed: int) -> trimesh.Trimesh:
+    """One random watertight, coloured, normalised object of `category`, fixed by `seed`.
+
+    The mesh is in the aligned frame (+Y up, front towards +X), normalised with
+    :func:`disn_cli.conventions.normalize_vertices`, with uint8 RGBA ``visual.face_colors``;
+    ``metadata`` holds category, synset id, seed and the family variant that was drawn.
+    """
+    gen: Callable[[np.random.Generator, Assembly], str] | None = GENERATORS.get(category)
+    if gen is None:
+        raise ValueError(f"unknown category {category!r}; expected one of {CATEGORIES}")
+    assembly = Assembly()
+    variant = gen(shape_rng(category, seed), assembly)
+    mesh = assembly.build()
+    mesh.metadata.update(
+        {
+            "category": category,
+            "synset_id": SYNSET_IDS[category],
+            "seed": int(seed),
+            "variant": variant,
+        }
+    )
+    return mesh
+
+
+GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "airplane": airplane.build,
+    "bench": bench.build,
+    "cabinet": cabinet.build,
+    "car": car.build,
+    "chair": chair.build,
+    "display": display.build,
+    "lamp": lamp.build,
+    "loudspeaker": loudspeaker.build,
+    "rifle": rifle.build,
+    "sofa": sofa.build,
+    "table": table.build,
+    "telephone": telephone.build,
+    "watercraft": watercraft.build,
+}

@@ -1,0 +1,154 @@
+"""Tables: dining, coffee, bar and desks; rectangular, round or square tops; legs, pedestal, trestle or panel bases.
+
+``build(rng, assembly)`` adds the parts of one object and returns its variant."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.materials import jitter, metal_rgb, plastic_rgb, shaded, wood_rgb
+from models.shapes.parts import splayed_legs
+from models.shapes.primitives import bar, box, cyl, rbox, revolve
+
+
+def _turned_profile(rng, r: float, h: float, n_beads: int) -> list[tuple[float, float]]:
+    """(radius, height) profile of a turned column with a few beads, for revolve()."""
+    ys = np.linspace(0.0, h, 24)
+    rr = np.full_like(ys, r)
+    for _ in range(n_beads):
+        yc = uniform(rng, 0.15, 0.85) * h
+        w = uniform(rng, 0.03, 0.1) * h
+        rr += r * uniform(rng, 0.3, 0.9) * np.exp(-(((ys - yc) / w) ** 2))
+    pts = [(0.0, 0.0)] + [(float(a), float(b)) for a, b in zip(rr, ys, strict=True)] + [(0.0, h)]
+    return pts
+
+
+def build(rng, assembly: Assembly) -> str:
+    use = pick(rng, ["dining", "coffee", "desk", "bar"], [0.5, 0.2, 0.2, 0.1])
+    shape = pick(rng, ["rect", "round", "square"], [0.6, 0.25, 0.15])
+    base = pick(rng, ["legs", "pedestal", "trestle", "panel"], [0.55, 0.2, 0.12, 0.13])
+    if shape == "rect":
+        Lz = uniform(rng, 1.3, 2.2)
+        Dx = Lz * uniform(rng, 0.4, 0.7)
+    else:
+        Lz = Dx = uniform(rng, 0.9, 1.6)
+    if shape != "rect" and base in ("trestle", "panel"):
+        base = "legs"
+    if shape == "rect" and base == "pedestal" and rng.random() < 0.6:
+        base = "legs"
+    if use == "desk":
+        shape = "rect"
+        base = pick(rng, ["legs", "panel"])
+        Lz, Dx = uniform(rng, 1.4, 2.0), uniform(rng, 0.6, 0.85)
+    H = {
+        "dining": uniform(rng, 0.7, 0.8),
+        "coffee": uniform(rng, 0.32, 0.48),
+        "desk": uniform(rng, 0.7, 0.78),
+        "bar": uniform(rng, 0.95, 1.1),
+    }[use] * (1.3 if shape != "rect" else 1.0)
+    tt = uniform(rng, 0.025, 0.07)
+    wood = wood_rgb(rng)
+    glass = rng.random() < 0.12
+    top_col = jitter(rng, (178, 205, 205), 6) if glass else (wood if rng.random() < 0.7 else plastic_rgb(rng))
+    leg_col = wood if (rng.random() < 0.55 and not glass) else metal_rgb(rng)
+    yt = H - tt
+    if shape == "round":
+        assembly.add(cyl((0, yt, 0), (0, H, 0), Lz / 2, seg=64), top_col)
+    else:
+        assembly.add(rbox((0, yt + tt / 2, 0), (Dx, tt, Lz), uniform(rng, 0.0, 0.15)), top_col)
+    if base == "legs":
+        lt = uniform(rng, 0.035, 0.08) if leg_col == wood else uniform(rng, 0.025, 0.05)
+        round_ = rng.random() < 0.5
+        taper = uniform(rng, 0.5, 0.9) if rng.random() < 0.5 else 1.0
+        splay = uniform(rng, 0.01, 0.05) if rng.random() < 0.25 else 0.0
+        if shape == "round":
+            q = Lz / 2 * uniform(rng, 0.45, 0.62)
+            xl = zl = q
+        else:
+            inset = uniform(rng, 0.02, 0.12)
+            xl, zl = Dx / 2 - lt / 2 - inset, Lz / 2 - lt / 2 - inset
+        tops = [(sx * xl, yt + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+        splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
+        if rng.random() < 0.75:  # apron
+            ah = uniform(rng, 0.05, 0.12)
+            at = uniform(rng, 0.02, 0.03)
+            yA = yt - ah / 2 + 0.002
+            assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+            assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+            assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
+            assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
+        low = rng.random()
+        ylow = uniform(rng, 0.1, 0.3) * H
+        if low < 0.22 and splay == 0:
+            assembly.add(
+                box((0, ylow, 0), (2 * xl + lt * 0.8, uniform(rng, 0.02, 0.035), 2 * zl + lt * 0.8)),
+                top_col,
+            )
+        elif low < 0.45 and splay == 0:
+            sr = uniform(rng, 0.011, 0.02)
+            for sz in (-1, 1):
+                assembly.add(cyl((-xl, ylow, sz * zl), (xl, ylow, sz * zl), sr, seg=10), leg_col)
+            assembly.add(cyl((0, ylow, -zl), (0, ylow, zl), sr, seg=10), leg_col)
+        variant = "legs"
+    elif base == "pedestal":
+        r = uniform(rng, 0.04, 0.09)
+        fh = uniform(rng, 0.03, 0.06)
+        assembly.add(
+            revolve(_turned_profile(rng, r, yt + 0.01, int(rng.integers(0, 4))), "y", seg=28),
+            leg_col,
+        )
+        if rng.random() < 0.5:
+            rf = min(uniform(rng, 0.25, 0.42) * (Lz / 1.2), 0.45 * Dx)
+            assembly.add(
+                revolve([(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48),
+                leg_col,
+            )
+        else:
+            n = int(rng.choice([3, 4, 4, 5]))
+            Ra = min(uniform(rng, 0.3, 0.45) * (Lz / 1.2), 0.45 * Dx)
+            for i in range(n):
+                a = 2 * np.pi * i / n + np.pi / 4
+                d = np.array([np.cos(a), 0.0, np.sin(a)])
+                assembly.add(bar((0, fh * 2, 0), d * Ra + (0, fh / 2, 0), uniform(rng, 0.04, 0.07), fh), leg_col)
+        variant = "pedestal"
+    elif base == "trestle":
+        zp = Lz / 2 - uniform(rng, 0.12, 0.3)
+        pw, pd = uniform(rng, 0.04, 0.08), uniform(rng, 0.06, 0.16)
+        fl = Dx * uniform(rng, 0.7, 0.95)
+        fh = uniform(rng, 0.04, 0.07)
+        for sz in (-1, 1):
+            z = sz * zp
+            assembly.add(box((0, yt / 2, z), (pd, yt + 0.01, pw)), leg_col)
+            assembly.add(rbox((0, fh / 2, z), (fl, fh, pw * 1.2), fh / 2, "z"), leg_col)
+            assembly.add(box((0, yt - fh / 2, z), (fl * 0.9, fh, pw)), leg_col)
+        ys = uniform(rng, 0.2, 0.55) * yt
+        assembly.add(box((0, ys, 0), (uniform(rng, 0.04, 0.08), uniform(rng, 0.05, 0.1), 2 * zp)), leg_col)
+        variant = "trestle"
+    else:  # panel ends (desk style)
+        pt = uniform(rng, 0.03, 0.06)
+        col = top_col if rng.random() < 0.6 else leg_col
+        for sz in (-1, 1):
+            assembly.add(box((0, yt / 2, sz * (Lz / 2 - pt / 2 - 0.01)), (Dx * 0.95, yt + 0.01, pt)), col)
+        if rng.random() < 0.7:
+            assembly.add(box((-Dx / 2 + 0.06, yt * 0.6, 0), (0.02, yt * 0.5, Lz - 0.04)), col)
+        if rng.random() < 0.5:  # drawer unit on one side
+            uw = uniform(rng, 0.35, 0.5)
+            zc = Lz / 2 - pt - uw / 2
+            uh = yt * uniform(rng, 0.3, 1.0)
+            assembly.add(box((0, yt - uh / 2, zc), (Dx * 0.9, uh, uw)), col)
+            n = int(rng.integers(1, 4))
+            for i in range(n):
+                y = yt - (i + 1) * uh / n
+                assembly.cut(box((Dx * 0.45, y, zc), (0.02, 0.012, uw - 0.04)), shaded(col, 0.55))
+                assembly.add(
+                    cyl(
+                        (Dx * 0.45, y + uh / n / 2, zc - 0.06),
+                        (Dx * 0.45, y + uh / n / 2, zc + 0.06),
+                        0.012,
+                        seg=10,
+                    ),
+                    metal_rgb(rng, [0, 1, 2]),
+                )
+        variant = "panel"
+    return f"{use}/{shape}/{variant}"

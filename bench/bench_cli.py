@@ -6,7 +6,6 @@ as processes (median and best of N), and the import time of the command module.
 
 from __future__ import annotations
 
-import argparse
 import subprocess
 import sys
 import time
@@ -16,8 +15,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import disn_command, load_note  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
+from bench.timing import disn_command  # noqa: E402
 
 
 def wall(cmd: list[str], runs: int) -> list[float]:
@@ -33,7 +32,7 @@ def wall(cmd: list[str], runs: int) -> list[float]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--runs", type=int, default=10)
     args = parser.parse_args(argv)
     disn = disn_command()
@@ -48,7 +47,7 @@ def main(argv=None) -> int:
     for name, cmd in cases:
         t = wall(cmd, args.runs)
         rows.append([name, float(np.median(t)), float(min(t))])
-    print(f"Machine: {machine()}; {load_note()}; launcher: {' '.join(Path(c).name for c in disn)}\n")
+    print(machine_line(f"launcher: {' '.join(Path(c).name for c in disn)}") + "\n")
     print(table(["command", f"median s ({args.runs} runs)", "best s"], rows))
     return 0
 

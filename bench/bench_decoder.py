@@ -10,7 +10,7 @@ Forms compared (same network, same parameters; see bench/variants.py):
     merged    the separate form with the projected maps merged into one map on their union grid
     merged3   conv1-2 raw, conv3-5 projected and merged
     plain     unfactorised (concatenate, one Linear), with its own raw-feature image part
-    fast2d    the separate form with every map projected (the form shipped in the first session)
+    fast2d    the separate form with every map projected (the form of disn 0.1.0)
     rawall    the separate form with every map sampled raw (fewer channels, a larger Gemm)
     transposed  the separate split with (channels, points) activations (no transposes)
     *-fp16    the same graph converted to float16 (inputs/outputs kept float32)
@@ -26,7 +26,6 @@ Needs torch and onnx (the train extra).  Deterministic inputs; timings are media
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import tempfile
@@ -36,8 +35,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import interleaved, load_note, median  # noqa: E402
+from bench.common import machine_line, make_parser, section  # noqa: E402
+from bench.timing import interleaved, median  # noqa: E402
 
 
 def _session(path, threads=0, level="all", spinning=True):
@@ -171,39 +170,47 @@ def derived(path: Path, kind: str) -> Path:
     return out
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument(
+FORM_HEADERS = [
+    "form",
+    "points/s",
+    "MatMul FLOP/point",
+    "sampling FLOP/point",
+    "GFLOP/s (MatMul)",
+    "of peak",
+    "max |diff| / max |sdf| vs shipped",
+]
+PROFILED = ("shipped", "separate", "merged", "merged3", "fast2d", "plain", "rawall", "transposed")
+#: the forms of the session-option, IO-binding and batch-size tables
+OPTION_FORMS = ("shipped", "fast2d")
+
+
+def _arguments(argv):
+    p = make_parser(__doc__)
+    p.add_argument(
         "--checkpoint",
         type=Path,
         default=None,
         help="training checkpoint (default: the slim architecture with random weights, seed 0)",
     )
-    parser.add_argument("--points", type=int, default=8192, help="points per call for the variant table")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--batches", type=int, nargs="+", default=[2048, 4096, 8192, 16384, 32768])
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 0], help="0 = onnxruntime default (all cores)")
-    parser.add_argument("--quick", action="store_true", help="fewer repeats and rows (for development)")
-    args = parser.parse_args(argv)
+    p.add_argument("--points", type=int, default=8192, help="points per call for the variant table")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--batches", type=int, nargs="+", default=[2048, 4096, 8192, 16384, 32768])
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 0], help="0 = onnxruntime default (all cores)")
+    p.add_argument("--quick", action="store_true", help="fewer repeats and rows (for development)")
+    args = p.parse_args(argv)
     if args.quick:
         args.repeats = 2
         args.batches = [4096, 8192, 32768]
+    return args
 
-    import onnxruntime as ort
 
-    from bench.variants import export_variants, inputs_for, matmul_flops_per_point, sample_flops_per_point, slim_network
-    from disn_cli import camera
-    from disn_cli import conventions as cv
+def _build_forms(net, tmp: Path) -> tuple[dict, dict]:
+    """(variant paths, forms): every exported variant plus fp16 / int8 copies of two of them."""
+    from bench.variants import export_variants
 
-    net = slim_network(args.checkpoint)
-    size = net.config.image_size_px
-    K = cv.intrinsics(size)
-    _, RT = camera.from_r2n2(40, 25, 0, 0.8, image_size=size, object_scale=cv.VIEW_SCALE)
-    image = np.random.default_rng(2).random((1, 3, size, size), dtype=np.float32)
-    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_decoder_"))
     paths = export_variants(net, tmp)
     forms = {name: p for name, p in paths.items()}
-    for base in ("shipped", "fast2d"):
+    for base in OPTION_FORMS:
         for kind in ("fp16", "int8"):
             try:
                 forms[f"{base}-{kind}"] = {
@@ -212,22 +219,14 @@ def main(argv=None) -> int:
                 }
             except Exception as exc:  # a conversion tool missing or failing is a result too
                 print(f"note: {base}-{kind} not built ({type(exc).__name__}: {exc})", file=sys.stderr)
+    return paths, forms
 
-    image_sessions = {p["image"]: _session(p["image"]) for p in forms.values()}
 
-    def feeds_for(session, form, n):
-        feeds = inputs_for(session, image_sessions[form["image"]], image, K, RT)
-        feeds["points"] = _points(n)
-        return feeds
+def _forms_sections(args, net, paths, forms, feeds_for) -> tuple[list[str], dict]:
+    """The MatMul reference and every form, in the same interleaved rounds; returns the two
+    sections and each form's feeds."""
+    from bench.variants import matmul_flops_per_point, sample_flops_per_point
 
-    network_note = f"checkpoint {args.checkpoint}" if args.checkpoint else "slim architecture, random weights (seed 0)"
-    lines = [
-        f"Machine: {machine()}; onnxruntime {ort.__version__}; {load_note()}",
-        f"Network: {network_note}; {args.points} points per call; median of {args.repeats}",
-        "",
-    ]
-
-    # --- forms (interleaved rounds) ------------------------------------------------------------
     th = args.threads[-1]
     sessions, feeds_all, outs = {}, {}, {}
     for name, form in forms.items():
@@ -251,12 +250,6 @@ def main(argv=None) -> int:
         peaks[threads] = refs[("peak", threads)][1] / median(times[("peak", threads)]) / 1e9
         chain = refs[("chain", threads)][1] / median(times[("chain", threads)]) / 1e9
         peak_rows.append([threads or "all", peaks[threads], chain])
-    lines += [
-        "### onnxruntime MatMul reference (same rounds as the forms below)",
-        "",
-        table(["threads", "Gemm 256x256 GFLOP/s (peak)", "decoder's Gemm+ReLU chains GFLOP/s (MLP only)"], peak_rows),
-        "",
-    ]
     ref_out = outs["shipped"]
     rows = []
     for name in forms:
@@ -266,41 +259,27 @@ def main(argv=None) -> int:
         err = float(np.abs(outs[name] - ref_out).max() / max(float(np.abs(ref_out).max()), 1e-12))
         sample = sample_flops_per_point(net, name.split("-")[0])
         rows.append([name, round(pps), flops, sample, gflops, f"{100 * gflops / peaks[th]:.0f}%", f"{err:.1e}"])
-    lines += [
-        f"### Point part forms ({th or 'all'} threads)",
-        "",
-        table(
-            [
-                "form",
-                "points/s",
-                "MatMul FLOP/point",
-                "sampling FLOP/point",
-                "GFLOP/s (MatMul)",
-                "of peak",
-                "max |diff| / max |sdf| vs shipped",
-            ],
-            rows,
-        ),
-        "",
-    ]
+    peak_headers = ["threads", "Gemm 256x256 GFLOP/s (peak)", "decoder's Gemm+ReLU chains GFLOP/s (MLP only)"]
+    return [
+        section("onnxruntime MatMul reference (same rounds as the forms below)", peak_headers, peak_rows),
+        section(f"Point part forms ({th or 'all'} threads)", FORM_HEADERS, rows),
+    ], feeds_all
 
-    # --- profile: where the time goes --------------------------------------------------------------
+
+def _profile_section(forms, feeds_all, th) -> str:
     rows = []
-    for name in ("shipped", "separate", "merged", "merged3", "fast2d", "plain", "rawall", "transposed"):
+    for name in PROFILED:
         prof = op_profile(forms[name]["points"], feeds_all[name], th)
         total = sum(prof.values())
         top = [f"{op} {100 * ms / total:.0f}%" for op, ms in list(prof.items())[:6]]
         rows.append([name, total, ", ".join(top)])
-    lines += [
-        "### Where the time goes (onnxruntime profiler, kernel time per call by operator type)",
-        "",
-        table(["form", "ms per call", "largest operator types"], rows),
-        "",
-    ]
+    title = "Where the time goes (onnxruntime profiler, kernel time per call by operator type)"
+    return section(title, ["form", "ms per call", "largest operator types"], rows)
 
-    # --- session options -----------------------------------------------------------------------
+
+def _options_section(args, forms, feeds_for) -> str:
     cands = {}
-    for name in ("shipped", "fast2d"):
+    for name in OPTION_FORMS:
         form = forms[name]
         for level in ("basic", "extended", "all"):
             for threads in args.threads:
@@ -311,17 +290,14 @@ def main(argv=None) -> int:
                     cands[key] = lambda s=s, f=f: s.run(None, f)
     times = interleaved(cands, args.repeats)
     rows = [[*key, round(args.points / median(t))] for key, t in times.items()]
-    lines += [
-        "### Session options",
-        "",
-        table(["form", "graph optimisation", "intra-op threads", "spinning", "points/s"], rows),
-        "",
-    ]
+    headers = ["form", "graph optimisation", "intra-op threads", "spinning", "points/s"]
+    return section("Session options", headers, rows)
 
-    # --- IO binding with a pre-allocated output ------------------------------------------------
+
+def _iobinding_section(args, forms, feeds_for, th) -> str:
     cands = {}
     keep = []
-    for name in ("shipped", "fast2d"):
+    for name in OPTION_FORMS:
         form = forms[name]
         s = _session(form["points"], th)
         f = feeds_for(s, form, args.points)
@@ -340,20 +316,18 @@ def main(argv=None) -> int:
             round(args.points / median(times[(name, "run")])),
             round(args.points / median(times[(name, "iobinding")])),
         ]
-        for name in ("shipped", "fast2d")
+        for name in OPTION_FORMS
     ]
-    lines += [
-        "### IO binding (inputs bound once, output into a pre-allocated array)",
-        "",
-        table(["form", "run(): points/s", "run_with_iobinding(): points/s"], rows),
-        "",
-    ]
+    title = "IO binding (inputs bound once, output into a pre-allocated array)"
+    return section(title, ["form", "run(): points/s", "run_with_iobinding(): points/s"], rows)
 
-    # --- batch size: the same points in calls of each size ----------------------------------------
+
+def _batch_section(args, forms, feeds_for, th) -> str:
+    """The same points in calls of each size."""
     total = max(args.batches)
     pts = _points(total)
     cands = {}
-    for name in ("shipped", "fast2d"):
+    for name in OPTION_FORMS:
         form = forms[name]
         s = _session(form["points"], th)
         f = feeds_for(s, form, 1)
@@ -367,12 +341,46 @@ def main(argv=None) -> int:
             cands[(name, n)] = lambda run_all=run_all, n=n: run_all(n=n)
     times = interleaved(cands, max(2, args.repeats // 2))
     rows = [[name, n, round(total / median(times[(name, n)]))] for (name, n) in cands]
-    lines += [
-        f"### Points per call ({total} points in calls of each size)",
-        "",
-        table(["form", "batch points", "points/s"], rows),
+    title = f"Points per call ({total} points in calls of each size)"
+    return section(title, ["form", "batch points", "points/s"], rows)
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
+
+    import onnxruntime as ort
+
+    from bench.variants import inputs_for, slim_network
+    from disn_cli import camera
+    from disn_cli import conventions as cv
+
+    net = slim_network(args.checkpoint)
+    size = net.config.image_size_px
+    K = cv.intrinsics(size)
+    _, RT = camera.from_r2n2(40, 25, 0, 0.8, image_size=size, object_scale=cv.VIEW_SCALE)
+    image = np.random.default_rng(2).random((1, 3, size, size), dtype=np.float32)
+    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_decoder_"))
+    paths, forms = _build_forms(net, tmp)
+    image_sessions = {p["image"]: _session(p["image"]) for p in forms.values()}
+
+    def feeds_for(session, form, n):
+        feeds = inputs_for(session, image_sessions[form["image"]], image, K, RT)
+        feeds["points"] = _points(n)
+        return feeds
+
+    network_note = f"checkpoint {args.checkpoint}" if args.checkpoint else "slim architecture, random weights (seed 0)"
+    th = args.threads[-1]
+    lines = [
+        machine_line(f"onnxruntime {ort.__version__}"),
+        f"Network: {network_note}; {args.points} points per call; median of {args.repeats}",
         "",
     ]
+    form_sections, feeds_all = _forms_sections(args, net, paths, forms, feeds_for)
+    lines += form_sections
+    lines.append(_profile_section(forms, feeds_all, th))
+    lines.append(_options_section(args, forms, feeds_for))
+    lines.append(_iobinding_section(args, forms, feeds_for, th))
+    lines.append(_batch_section(args, forms, feeds_for, th))
     print("\n".join(lines))
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

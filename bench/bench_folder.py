@@ -12,7 +12,6 @@ disn_cli/weights when present, else /tmp/slim_random_model).
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import tempfile
@@ -20,8 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import bench_images, default_model, disn_command, load_note, run_measured, short  # noqa: E402
+from bench.common import machine_line, make_parser, section, table  # noqa: E402
+from bench.timing import bench_images, default_model, disn_command, run_measured, short  # noqa: E402
 
 
 def make_folder(root: Path, count: int) -> Path:
@@ -36,7 +35,7 @@ def make_folder(root: Path, count: int) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--model", type=Path, default=None)
     parser.add_argument("--images", type=int, default=22)
     parser.add_argument("--resolution", type=int, default=128)
@@ -90,14 +89,14 @@ def main(argv=None) -> int:
         )
         rss_rows.append([count, f"{rss / 1024:.0f}", f"{wall:.1f}", "ok" if proc.returncode == 0 else "failed"])
 
-    print(f"Machine: {machine()}; {load_note()}")
+    print(machine_line())
     print(
         f"Model: {short(model)}; {args.resolution} cells; OBJ output; inputs: {args.images} real images "
         "(examples and ../shared/data, repeated under new names)\n"
     )
     print(table(["mode", "images", "wall s", "images/min", "speed-up vs loop", "peak RSS MiB"], rows))
-    print("\n### Folder mode peak RSS vs number of images\n")
-    print(table(["images", "peak RSS MiB", "wall s", "status"], rss_rows))
+    rss_headers = ["images", "peak RSS MiB", "wall s", "status"]
+    print("\n" + section("Folder mode peak RSS vs number of images", rss_headers, rss_rows))
     shutil.rmtree(root, ignore_errors=True)
     return 0
 

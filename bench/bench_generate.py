@@ -6,7 +6,6 @@ Extrapolates the time of a 13 x 200 x 24 set from the measured rate.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
@@ -14,13 +13,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
 from models.data import generate  # noqa: E402
 from models.shapes import CATEGORIES, make_shape  # noqa: E402
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser()
+    parser = make_parser(__doc__)
     parser.add_argument("--per-category", type=int, default=2)
     parser.add_argument("--views", type=int, default=24)
     parser.add_argument("--size", type=int, default=137)
@@ -49,7 +48,7 @@ def main() -> None:
                 13 * 200 / rate,
             ]
         )
-    print(f"Machine: {machine()}; jobs {args.jobs}; procedural shape alone: {shape_s * 1000:.0f} ms\n")
+    print(machine_line(f"jobs {args.jobs}", f"procedural shape alone: {shape_s * 1000:.0f} ms") + "\n")
     print(table(["setting", "shapes", "seconds", "shapes/min", "views/s", "13x200 set (min)"], rows))
 
 

@@ -13,7 +13,6 @@ are new pages too, taken right after the process released as many).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -24,8 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import REPO, load_note  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
+from bench.timing import REPO  # noqa: E402
 
 CHILD = """
 import json, sys, time
@@ -52,7 +51,7 @@ def run_child(setting: str, grids: int) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--rounds", type=int, default=5, help="fresh interpreters per setting (alternating)")
     parser.add_argument("--grids", type=int, default=6, help="257^3 grids built per interpreter")
     args = parser.parse_args(argv)
@@ -75,7 +74,7 @@ def main(argv=None) -> int:
         )
     thp = Path("/sys/kernel/mm/transparent_hugepage/enabled")
     policy = thp.read_text().strip() if thp.is_file() else "not available"
-    print(f"Machine: {machine()}; {load_note()}")
+    print(machine_line())
     print(f"Transparent huge pages: {policy}; {args.rounds} interpreters per setting, {args.grids} grids each\n")
     print(
         table(

@@ -19,7 +19,6 @@ Methods: "octree" (the default: local slope bound, child certification, surface 
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import tempfile
@@ -30,8 +29,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import bench_images, default_model, load_note, short  # noqa: E402
+from bench.common import machine_line, make_parser, section, table  # noqa: E402
+from bench.timing import bench_images, default_model, short  # noqa: E402
 
 
 def compare(ref, other) -> dict:
@@ -125,47 +124,99 @@ def run_field(
     return rows
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument(
-        "--model", type=Path, default=None, help="model under test (default: shipped, else slim random)"
-    )
-    parser.add_argument("--images", type=Path, nargs="*", default=None, help="inputs for the model (default: examples)")
-    parser.add_argument("--max-images", type=int, default=2, help="at most this many model inputs (dense 256 is slow)")
-    parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
-    parser.add_argument("--dense-max", type=int, default=256, help="largest resolution evaluated densely for the model")
-    parser.add_argument("--batch-points", type=int, default=8192)
-    parser.add_argument("--safety", type=float, default=1.5, help="safety factor of the lipschitz methods")
-    parser.add_argument("--repeats", type=int, default=3, help="repeats of the analytic octree runs (median)")
-    parser.add_argument("--no-analytic", action="store_true")
-    parser.add_argument(
+HEADERS = [
+    "field",
+    "image",
+    "cells",
+    "method",
+    "evaluated",
+    "fewer than dense",
+    "seconds",
+    "less time than dense",
+    "bookkeeping s",
+    "nodes of other sign",
+    "identical mesh",
+    "volume IoU",
+    "CD x1000",
+    "parts",
+    "faces",
+]
+RUNTIME_HEADERS = ["image", "cells", "intra-op spinning", "IO binding (sdf_function)", "octree seconds"]
+
+
+def _arguments(argv):
+    p = make_parser(__doc__)
+    p.add_argument("--model", type=Path, default=None, help="model under test (default: shipped, else slim random)")
+    p.add_argument("--images", type=Path, nargs="*", default=None, help="inputs for the model (default: examples)")
+    p.add_argument("--max-images", type=int, default=2, help="at most this many model inputs (dense 256 is slow)")
+    p.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
+    p.add_argument("--dense-max", type=int, default=256, help="largest resolution evaluated densely for the model")
+    p.add_argument("--batch-points", type=int, default=8192)
+    p.add_argument("--safety", type=float, default=1.5, help="safety factor of the lipschitz methods")
+    p.add_argument("--repeats", type=int, default=3, help="repeats of the analytic octree runs (median)")
+    p.add_argument("--no-analytic", action="store_true")
+    p.add_argument(
         "--runtime-options",
         action="store_true",
         help="also time the model's octree with spinning on/off and IO binding on/off",
     )
-    parser.add_argument("--quick", action="store_true", help="model at 128 only, one image")
-    args = parser.parse_args(argv)
+    p.add_argument("--quick", action="store_true", help="model at 128 only, one image")
+    args = p.parse_args(argv)
     if args.quick:
         args.max_images = 1
-        model_res = [128]
-    else:
-        model_res = args.resolutions
+    return args
 
-    from disn_cli import octree, pipeline
+
+def _analytic_rows(args, tmp: Path) -> list[list]:
     from disn_cli.runtime import Model
     from export.analytic import make_analytic_model
 
     rows = []
-    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_octree_"))
-    if not args.no_analytic:
-        for shape in ("sphere", "torus", "plate"):
-            m = Model(make_analytic_model(tmp / shape, shape))
-            blank = np.zeros((m.image_size_px, m.image_size_px, 3), np.float32)
-            fn = m.sdf_function(m.K, m.estimate_camera(blank), m.encode(blank))
-            rows += run_field(
-                f"analytic {shape}", "-", fn, args.resolutions, args.batch_points, 10**9, args.safety, args.repeats
-            )
+    for shape in ("sphere", "torus", "plate"):
+        m = Model(make_analytic_model(tmp / shape, shape))
+        blank = np.zeros((m.image_size_px, m.image_size_px, 3), np.float32)
+        fn = m.sdf_function(m.K, m.estimate_camera(blank), m.encode(blank))
+        rows += run_field(
+            f"analytic {shape}", "-", fn, args.resolutions, args.batch_points, 10**9, args.safety, args.repeats
+        )
+    return rows
 
+
+def _runtime_rows(args, model_dir: Path, image: Path, image_size_px: int, res: int) -> list[list]:
+    """The runtime's choices (spinning, IO binding) on the real octree, numpy work between calls
+    included: interleaved, median of 2."""
+    from bench.timing import interleaved, median
+    from disn_cli import octree, pipeline
+    from disn_cli.runtime import Model
+
+    prepared = pipeline.prepare(image, str(image), pipeline.Options(), image_size_px)
+    fns = {}
+    for spinning in (False, True):
+        m = Model(model_dir, spinning=spinning)
+        RT = m.estimate_camera(prepared.model_rgb)
+        feats = m.encode(prepared.model_rgb)
+        fns[(spinning, True)] = m.sdf_function(m.K, RT, feats)
+        fns[(spinning, False)] = lambda p, m=m, RT=RT, feats=feats: m.sdf(p, m.K, RT, feats)
+    times = interleaved(
+        {k: (lambda fn=fn: octree.evaluate_grid(fn, res, batch_points=args.batch_points)) for k, fn in fns.items()},
+        rounds=2,
+        warmup=0,
+    )
+    return [
+        [short(image), res, "on (default)" if spinning else "off", "yes (default)" if bound else "no", median(t)]
+        for (spinning, bound), t in times.items()
+    ]
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
+    model_res = [128] if args.quick else args.resolutions
+
+    from disn_cli import octree, pipeline
+    from disn_cli.runtime import Model
+
+    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_octree_"))
+    rows = [] if args.no_analytic else _analytic_rows(args, tmp)
     model_dir = args.model or default_model()
     images = args.images if args.images else bench_images(shared=False)
     images = images[: args.max_images]
@@ -178,38 +229,11 @@ def main(argv=None) -> int:
         rows += run_field(
             short(model_dir), short(path), fn, model_res, args.batch_points, args.dense_max, args.safety, 1
         )
-
     runtime_rows = []
     if args.runtime_options and images:
-        # the runtime's session choices on the real octree (numpy work between calls included)
-        from bench.timing import interleaved, median
+        runtime_rows = _runtime_rows(args, model_dir, images[0], model.image_size_px, model_res[0])
 
-        prepared = pipeline.prepare(images[0], str(images[0]), options, model.image_size_px)
-        fns = {}
-        for spinning in (False, True):
-            m = Model(model_dir, spinning=spinning)
-            RT = m.estimate_camera(prepared.model_rgb)
-            feats = m.encode(prepared.model_rgb)
-            fns[(spinning, True)] = m.sdf_function(m.K, RT, feats)
-            fns[(spinning, False)] = lambda p, m=m, RT=RT, feats=feats: m.sdf(p, m.K, RT, feats)
-        res = model_res[0]
-        times = interleaved(
-            {k: (lambda fn=fn: octree.evaluate_grid(fn, res, batch_points=args.batch_points)) for k, fn in fns.items()},
-            rounds=2,
-            warmup=0,
-        )
-        for (spinning, bound), t in times.items():
-            runtime_rows.append(
-                [
-                    short(images[0]),
-                    res,
-                    "on (default)" if spinning else "off",
-                    "yes (default)" if bound else "no",
-                    median(t),
-                ]
-            )
-
-    print(f"Machine: {machine()}; {load_note()}")
+    print(machine_line())
     print(
         f"Octree base {octree.DEFAULT_BASE_RESOLUTION} cells; octree: local bound (safety "
         f"{octree.LOCAL_SAFETY_FACTOR}, finest {octree.FINEST_SAFETY_FACTOR}); "
@@ -217,32 +241,11 @@ def main(argv=None) -> int:
         f"{args.batch_points} points per call; mesh and sign columns compare with the dense grid "
         "of the same field (else with octree-plain).\n"
     )
-    print(
-        table(
-            [
-                "field",
-                "image",
-                "cells",
-                "method",
-                "evaluated",
-                "fewer than dense",
-                "seconds",
-                "less time than dense",
-                "bookkeeping s",
-                "nodes of other sign",
-                "identical mesh",
-                "volume IoU",
-                "CD x1000",
-                "parts",
-                "faces",
-            ],
-            rows,
-        )
-    )
+    print(table(HEADERS, rows))
     if runtime_rows:
-        print("\n### Runtime options on the model's octree (interleaved, median of 2)\n")
         print(
-            table(["image", "cells", "intra-op spinning", "IO binding (sdf_function)", "octree seconds"], runtime_rows)
+            "\n"
+            + section("Runtime options on the model's octree (interleaved, median of 2)", RUNTIME_HEADERS, runtime_rows)
         )
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

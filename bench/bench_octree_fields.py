@@ -15,7 +15,6 @@ dense surface: what any method reproducing the dense mesh must evaluate at the f
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import sys
 from pathlib import Path
@@ -24,8 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import bench_images, default_model, load_note, short  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
+from bench.timing import bench_images, default_model, short  # noqa: E402
 
 CONFIGS = {
     "lipschitz 1.5, base 32": dict(bound="lipschitz", base_resolution=32),
@@ -81,7 +80,7 @@ def floor_nodes(inside: np.ndarray) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--model", type=Path, default=None)
     parser.add_argument("--images", type=Path, nargs="*", default=None)
     parser.add_argument("--max-images", type=int, default=8)
@@ -121,7 +120,7 @@ def main(argv=None) -> int:
                 ]
             )
         print(f"  done: {short(path)}", file=sys.stderr)
-    print(f"Machine: {machine()}; {load_note()}")
+    print(machine_line())
     print(
         f"Model {short(model_dir)}; {args.resolution} cells ({(args.resolution + 1) ** 3:,} dense "
         "evaluations); octree runs on a lookup of the model's dense grid\n"

@@ -28,7 +28,6 @@ Needs onnx (the train extra) for the conversions.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import sys
@@ -40,8 +39,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.bench_decoder import derived  # noqa: E402
 from bench.bench_octree import compare, surface  # noqa: E402
-from bench.common import machine, table  # noqa: E402
-from bench.timing import bench_images, default_model, load_note, median, short  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
+from bench.timing import bench_images, default_model, median, short  # noqa: E402
 
 KINDS = ("shipped-int8", "fp16", "int8", "int8pc")
 
@@ -65,7 +64,7 @@ def precision_model(model_dir: Path, kind: str, out_root: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--model", type=Path, default=None, help="model directory (default: shipped)")
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--max-images", type=int, default=8)
@@ -127,7 +126,7 @@ def main(argv=None) -> int:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"# Reduced precision in the octree ({model_dir}, {args.resolution}^3)\n")
-    print(f"{machine()}; {load_note()}; {args.runs} interleaved round(s)\n")
+    print(machine_line(f"{args.runs} interleaved round(s)") + "\n")
     print(
         table(
             [

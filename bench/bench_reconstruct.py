@@ -37,12 +37,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
+from bench.common import machine_line, make_parser, section  # noqa: E402
 from bench.timing import (  # noqa: E402
     bench_images,
     default_model,
     disn_command,
-    load_note,
     run_measured,
     short,
     time_bin,
@@ -114,32 +113,53 @@ def in_process_overhead(model: Path) -> dict:
     }
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--model", type=Path, default=None)
-    parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
-    parser.add_argument("--runs", type=int, default=3, help="runs per image and resolution (median)")
-    parser.add_argument("--max-images", type=int, default=0, help="0: all inputs")
-    parser.add_argument("--format", default="ply")
-    parser.add_argument("--memory", type=int, nargs="*", default=[256, 512], help="resolutions for the peak-RSS table")
-    parser.add_argument(
-        "--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)"
-    )
-    parser.add_argument(
+PER_INPUT_HEADERS = [
+    "cells",
+    "input",
+    "wall s",
+    "process overhead s",
+    "octree s",
+    "evaluations",
+    "fewer than dense",
+    "faces",
+    "peak RSS MiB",
+]
+COMPARED_HEADERS = [
+    "cells",
+    "input",
+    "wall s",
+    "compare-model wall s",
+    "speed-up",
+    "evaluations",
+    "compare-model evaluations",
+]
+MEMORY_HEADERS = ["model", "input", "cells", "peak RSS MiB", "wall s", "evaluations", "faces"]
+
+
+def _arguments(argv):
+    p = make_parser(__doc__)
+    p.add_argument("--model", type=Path, default=None)
+    p.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
+    p.add_argument("--runs", type=int, default=3, help="runs per image and resolution (median)")
+    p.add_argument("--max-images", type=int, default=0, help="0: all inputs")
+    p.add_argument("--format", default="ply")
+    p.add_argument("--memory", type=int, nargs="*", default=[256, 512], help="resolutions for the peak-RSS table")
+    p.add_argument("--memory-model", type=Path, default=None, help="model for the peak-RSS table (default: --model)")
+    p.add_argument(
         "--compare-model",
         type=Path,
         default=None,
         help="another model (e.g. the previous release) run interleaved with --model, "
         "run for run, so that the machine's drift hits both alike",
     )
-    parser.add_argument(
+    p.add_argument(
         "--compare-extra",
         default=None,
         help="reconstruct flags of the interleaved comparison runs (one string, e.g. "
         "--compare-extra='--precision int8'); without --compare-model they run "
         "the same model",
     )
-    parser.add_argument(
+    p.add_argument(
         "--compare-command",
         default=None,
         help="launcher of the interleaved comparison runs (one string; leading NAME=VALUE "
@@ -148,12 +168,17 @@ def main(argv=None) -> int:
         "directory's disn_cli wins); without --compare-model they "
         "run the same model",
     )
-    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
-    parser.add_argument("--quick", action="store_true")
-    args = parser.parse_args(argv)
+    p.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="more reconstruct flags (last)")
+    p.add_argument("--quick", action="store_true")
+    args = p.parse_args(argv)
     if args.quick:
         args.resolutions, args.runs, args.max_images, args.memory = [128], 1, 2, []
-    model = args.model or default_model()
+    return args
+
+
+def _comparison(args, model: Path) -> tuple[list[str], dict[str, str], list[str] | None]:
+    """(flags, environment, launcher) of the interleaved comparison runs; sets
+    ``args.compare_model`` to the model itself when only the flags or the launcher differ."""
     compare_extra = shlex.split(args.compare_extra) if args.compare_extra is not None else args.extra
     compare_env, compare_command = {}, None
     if args.compare_command is not None:
@@ -164,101 +189,67 @@ def main(argv=None) -> int:
         compare_command = words or None
     if (args.compare_extra is not None or args.compare_command is not None) and args.compare_model is None:
         args.compare_model = model
-    images = bench_images(limit=args.max_images or None)
-    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
+    return compare_extra, compare_env, compare_command
 
-    per_image, per_res, compared = [], {}, []
-    for res in args.resolutions:
-        for image in images:
-            walls, recs, rss_all, error = [], [], [], None
-            other_walls, other_rec = [], None
-            for _ in range(args.runs):
-                rec, wall, rss, error = reconstruct_once(
-                    image, tmp / f"out.{args.format}", model, res, args.format, args.extra
-                )
-                if rec is None:
-                    break
-                walls.append(wall)
-                recs.append(rec)
-                rss_all.append(rss)
-                if args.compare_model is not None:
-                    other_rec, other_wall, _, _ = reconstruct_once(
-                        image,
-                        tmp / f"other.{args.format}",
-                        args.compare_model,
-                        res,
-                        args.format,
-                        compare_extra,
-                        compare_command,
-                        compare_env,
-                    )
-                    if other_rec is not None:
-                        other_walls.append(other_wall)
-            if recs and other_walls:
-                mine, theirs = float(np.median(walls)), float(np.median(other_walls))
-                compared.append(
-                    [
-                        res,
-                        short(image),
-                        f"{mine:.2f}",
-                        f"{theirs:.2f}",
-                        f"{theirs / mine:.2f}x",
-                        recs[0]["evaluations"],
-                        other_rec["evaluations"],
-                    ]
-                )
-            if not recs:
-                per_image.append([res, short(image), "failed", error, "", "", "", ""])
-                continue
-            k = int(np.argsort(walls)[len(walls) // 2])  # the median run, stages from that run
-            rec = recs[k]
-            wall = walls[k]
-            stages = rec["stage_seconds"]
-            overhead = wall - rec["seconds"]
-            row = {"wall": wall, "overhead": overhead, **{s: stages.get(s, 0.0) for s in STAGES}}
-            for key, v in stages.items():
-                if key.startswith("octree_level_"):
-                    row[key] = v
-            per_res.setdefault(res, []).append(row)
-            per_image.append(
-                [
-                    res,
-                    short(image),
-                    f"{wall:.2f}",
-                    f"{overhead:.2f}",
-                    f"{stages.get('octree', 0):.2f}",
-                    rec["evaluations"],
-                    f"{rec['dense_evaluations'] / rec['evaluations']:.1f}x",
-                    rec["faces"],
-                    f"{max(rss_all) / 1024:.0f}",
-                ]
+
+def _measure(args, model: Path, image: Path, res: int, tmp: Path, comparison) -> tuple[list, dict | None, list | None]:
+    """``args.runs`` runs of one input (each followed by a comparison run when asked): (its
+    per-input row, its stage row or None when it failed, its comparison row or None)."""
+    walls, recs, rss_all, error = [], [], [], None
+    other_walls, other_rec = [], None
+    for _ in range(args.runs):
+        rec, wall, rss, error = reconstruct_once(image, tmp / f"out.{args.format}", model, res, args.format, args.extra)
+        if rec is None:
+            break
+        walls.append(wall)
+        recs.append(rec)
+        rss_all.append(rss)
+        if args.compare_model is not None:
+            compare_extra, compare_env, compare_command = comparison
+            other_rec, other_wall, _, _ = reconstruct_once(
+                image,
+                tmp / f"other.{args.format}",
+                args.compare_model,
+                res,
+                args.format,
+                compare_extra,
+                compare_command,
+                compare_env,
             )
-            print(f"  done: {res} {short(image)} {wall:.2f}s", file=sys.stderr)
+            if other_rec is not None:
+                other_walls.append(other_wall)
+    compared = None
+    if recs and other_walls:
+        mine, theirs = float(np.median(walls)), float(np.median(other_walls))
+        evaluations = (recs[0]["evaluations"], other_rec["evaluations"])
+        compared = [res, short(image), f"{mine:.2f}", f"{theirs:.2f}", f"{theirs / mine:.2f}x", *evaluations]
+    if not recs:
+        return [res, short(image), "failed", error, "", "", "", ""], None, compared
+    k = int(np.argsort(walls)[len(walls) // 2])  # the median run, stages from that run
+    rec = recs[k]
+    wall = walls[k]
+    stages = rec["stage_seconds"]
+    overhead = wall - rec["seconds"]
+    row = {"wall": wall, "overhead": overhead, **{s: stages.get(s, 0.0) for s in STAGES}}
+    for key, v in stages.items():
+        if key.startswith("octree_level_"):
+            row[key] = v
+    per_image = [
+        res,
+        short(image),
+        f"{wall:.2f}",
+        f"{overhead:.2f}",
+        f"{stages.get('octree', 0):.2f}",
+        rec["evaluations"],
+        f"{rec['dense_evaluations'] / rec['evaluations']:.1f}x",
+        rec["faces"],
+        f"{max(rss_all) / 1024:.0f}",
+    ]
+    print(f"  done: {res} {short(image)} {wall:.2f}s", file=sys.stderr)
+    return per_image, row, compared
 
-    launcher = " ".join(Path(c).name for c in disn_command())
-    print(f"Machine: {machine()}; {load_note()}")
-    print(
-        f"Model: {short(model)}; command: {launcher} reconstruct IMAGE -o out.{args.format} "
-        f"--json -q --resolution R {' '.join(args.extra)}; median of {args.runs} runs\n"
-    )
-    print("### Per input\n")
-    print(
-        table(
-            [
-                "cells",
-                "input",
-                "wall s",
-                "process overhead s",
-                "octree s",
-                "evaluations",
-                "fewer than dense",
-                "faces",
-                "peak RSS MiB",
-            ],
-            per_image,
-        )
-    )
-    print("\n### Median over inputs, by stage (seconds)\n")
+
+def _stage_section(per_res: dict[int, list[dict]]) -> str:
     rows = []
     level_keys = sorted(
         {k for rs in per_res.values() for r in rs for k in r if k.startswith("octree_level_")},
@@ -266,60 +257,70 @@ def main(argv=None) -> int:
     )
     for res, rs in per_res.items():
         med = {k: float(np.median([r.get(k, 0.0) for r in rs])) for k in ("wall", "overhead", *STAGES, *level_keys)}
+        levels = " / ".join(f"{med[k]:.2f}" for k in level_keys if any(k in r for r in rs))
+        rows.append([res, len(rs), med["wall"], med["overhead"], *[med[s] for s in STAGES], levels])
+    headers = ["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"]
+    return section("Median over inputs, by stage (seconds)", headers, rows)
+
+
+def _memory_section(args, model: Path, image: Path, tmp: Path) -> str:
+    mem_model = args.memory_model or model
+    rows = []
+    for res in args.memory:
+        rec, wall, rss, error = reconstruct_once(
+            image, tmp / f"mem.{args.format}", mem_model, res, args.format, args.extra
+        )
         rows.append(
             [
+                short(mem_model),
+                short(image),
                 res,
-                len(rs),
-                med["wall"],
-                med["overhead"],
-                *[med[s] for s in STAGES],
-                " / ".join(f"{med[k]:.2f}" for k in level_keys if any(k in r for r in rs)),
+                f"{rss / 1024:.0f}" if rss else "?",
+                f"{wall:.1f}",
+                rec["evaluations"] if rec else error,
+                rec["faces"] if rec else "",
             ]
         )
-    print(table(["cells", "inputs", "wall", "process overhead", *STAGES, "octree levels (coarse to fine)"], rows))
+    how = "/usr/bin/time -v" if time_bin() else "ru_maxrss of the children"
+    return section(f"Peak RSS ({how})", MEMORY_HEADERS, rows)
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
+    model = args.model or default_model()
+    comparison = _comparison(args, model)
+    images = bench_images(limit=args.max_images or None)
+    tmp = Path(tempfile.mkdtemp(prefix="disn_bench_reconstruct_"))
+
+    per_image, per_res, compared = [], {}, []
+    for res in args.resolutions:
+        for image in images:
+            row, stages, other = _measure(args, model, image, res, tmp, comparison)
+            per_image.append(row)
+            if stages is not None:
+                per_res.setdefault(res, []).append(stages)
+            if other is not None:
+                compared.append(other)
+
+    launcher = " ".join(Path(c).name for c in disn_command())
+    print(machine_line())
+    print(
+        f"Model: {short(model)}; command: {launcher} reconstruct IMAGE -o out.{args.format} "
+        f"--json -q --resolution R {' '.join(args.extra)}; median of {args.runs} runs\n"
+    )
+    print(section("Per input", PER_INPUT_HEADERS, per_image))
+    print(_stage_section(per_res))
     if compared:
+        compare_extra = comparison[0]
         against = short(args.compare_model) + (f" {' '.join(compare_extra)}" if compare_extra != args.extra else "")
         if args.compare_command is not None:
             against += f" run as `{args.compare_command}`"
-        print(f"\n### {short(model)} {' '.join(args.extra)} against {against} (interleaved runs, medians)\n")
-        print(
-            table(
-                [
-                    "cells",
-                    "input",
-                    "wall s",
-                    "compare-model wall s",
-                    "speed-up",
-                    "evaluations",
-                    "compare-model evaluations",
-                ],
-                compared,
-            )
-        )
-    print("\n### Process overhead, measured apart (fresh interpreters, median of 3)\n")
-    print(table(["piece", "seconds"], [[k, v] for k, v in in_process_overhead(model).items()]))
-
+        title = f"{short(model)} {' '.join(args.extra)} against {against} (interleaved runs, medians)"
+        print(section(title, COMPARED_HEADERS, compared))
+    overhead = [[k, v] for k, v in in_process_overhead(model).items()]
+    print(section("Process overhead, measured apart (fresh interpreters, median of 3)", ["piece", "seconds"], overhead))
     if args.memory:
-        mem_model = args.memory_model or model
-        rows = []
-        for res in args.memory:
-            rec, wall, rss, error = reconstruct_once(
-                images[0], tmp / f"mem.{args.format}", mem_model, res, args.format, args.extra
-            )
-            rows.append(
-                [
-                    short(mem_model),
-                    short(images[0]),
-                    res,
-                    f"{rss / 1024:.0f}" if rss else "?",
-                    f"{wall:.1f}",
-                    rec["evaluations"] if rec else error,
-                    rec["faces"] if rec else "",
-                ]
-            )
-        how = "/usr/bin/time -v" if time_bin() else "ru_maxrss of the children"
-        print(f"\n### Peak RSS ({how})\n")
-        print(table(["model", "input", "cells", "peak RSS MiB", "wall s", "evaluations", "faces"], rows))
+        print(_memory_section(args, model, images[0], tmp))
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
 

@@ -1,5 +1,5 @@
 """Mesh writing: the time to turn a reconstructed mesh into each format's bytes, and the OBJ text
-formatter against the digit-by-digit one it replaced (shipped up to the sixth session), on the
+formatter against a digit-by-digit reference (the formatter of disn 0.6.0 and earlier), on the
 same mesh in the same interleaved rounds.
 
 The mesh is a real reconstruction: ``disn reconstruct`` of a bundled example (default: the
@@ -13,7 +13,6 @@ formatting plus an fsync'ed write of the bytes (also timed here).
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
@@ -25,12 +24,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, table  # noqa: E402
-from bench.timing import REPO, disn_command, interleaved, load_note, median  # noqa: E402
+from bench.common import machine_line, make_parser, table  # noqa: E402
+from bench.timing import REPO, disn_command, interleaved, median  # noqa: E402
 
 
 def digit_obj(mesh) -> bytes:
-    """The OBJ formatter shipped up to the sixth session: every digit by int64 division by a
+    """The OBJ formatter of disn 0.6.0 and earlier: every digit by int64 division by a
     power of ten, columns concatenated in a uint8 matrix, blanks removed by a boolean mask.
     Kept here only as the reference the shipped formatter is measured (and checked) against."""
 
@@ -91,7 +90,7 @@ def fsynced_write(data: bytes, directory: str) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = make_parser(__doc__)
     parser.add_argument("--image", type=Path, default=REPO / "examples" / "table.png")
     parser.add_argument("--resolution", type=int, default=256)
     parser.add_argument("--rounds", type=int, default=7)
@@ -120,7 +119,7 @@ def main(argv=None) -> int:
 
         candidates = {
             "obj (shipped: word tables)": lambda: M.mesh_bytes(mesh, "obj"),
-            "obj (digit by digit, up to the sixth session)": lambda: digit_obj(mesh),
+            "obj (digit by digit, disn <= 0.6.0)": lambda: digit_obj(mesh),
             "obj without colours": lambda: M.mesh_bytes(plain, "obj"),
         }
         for fmt in ("ply", "off", "stl", "glb"):
@@ -130,7 +129,7 @@ def main(argv=None) -> int:
         candidates["fsync'ed write of the OBJ bytes"] = lambda: fsynced_write(data, tmp)
         times = interleaved(candidates, args.rounds)
 
-    print(f"Machine: {machine()}; {load_note()}")
+    print(machine_line())
     print(
         f"Mesh: `disn reconstruct {args.image.name} --resolution {args.resolution}`: "
         f"{mesh.n_vertices:,} vertices (with colours), {mesh.n_faces:,} faces; "
@@ -141,7 +140,7 @@ def main(argv=None) -> int:
         for name, t in times.items()
     ]
     print(table(["stage", "median ms", "best ms", "MB"], rows))
-    ref = median(times["obj (digit by digit, up to the sixth session)"])
+    ref = median(times["obj (digit by digit, disn <= 0.6.0)"])
     new = median(times["obj (shipped: word tables)"])
     print(f"\nOBJ formatting: {ref / new:.2f}x faster than digit by digit, the same bytes (checked above)")
     return 0

@@ -12,7 +12,7 @@ the very same network and parameters, so that speed can be compared on equal ter
              model, fewer raw channels)
     plain    unfactorised: raw feature maps sampled, concatenated, one Linear (the paper's form)
     fast2d   the same 2-D form with every map projected and sampled one by one (raw=()): the
-             form shipped in the first session, 5 x H channels per point
+             form of disn 0.1.0, 5 x H channels per point
     rawall   the same 2-D form with every map sampled raw (raw = all five): fewer channels
              sampled (sum C_k instead of H per projected map), a larger per-point Gemm
     transposed  the separate split in a (channels, points) layout: every layer is W @ X (+ C),

@@ -129,15 +129,16 @@ DEFAULT_SAFETY_FACTOR = 1.5
 #: sub-cell blob included, identical to dense.
 LOCAL_SAFETY_FACTOR = 1.0
 #: bound="local": the finest level's certification multiplier (surface tracing backs it up).
-#: 0.25 saved another 12-15 % of evaluations on the shipped model's fields but lost whole rods
-#: thinner than one fine cell that dense still sampled (tests/test_reliability.py, hypothesis).
+#: 0.25 saves another 12-15 % of evaluations on the shipped model's fields but loses whole rods
+#: thinner than one fine cell that dense still samples (tests/test_reliability.py's hypothesis
+#: test; evaluations: bench/bench_octree_fields.py).
 FINEST_SAFETY_FACTOR = 0.5
 #: bound="local": the finest level's two-ball test (:func:`_two_balls_cover`) takes the measured
 #: slope x this in place of ``safety_factor`` (when that is larger; never below
-#: ``finest_safety_factor``).  0.5 saved another 2 % on the
-#: table's field but lost a node of a part 1.1 fine cells thick in 2 of 5000 random unions of
-#: spheres and boxes; 0.7 lost nothing the equal-radii rule kept in 10000 (1.0: 3 % more
-#: evaluations on the table).
+#: ``finest_safety_factor``).  0.5 saves another 2 % on the table's field but loses a node of a
+#: part 1.1 fine cells thick in 2 of 5000 random unions of spheres and boxes; 0.7 loses nothing
+#: the equal-radii rule keeps in 10000 (1.0: 3 % more evaluations on the table).  Evaluations:
+#: bench/bench_octree_fields.py; the unions: as tests/test_reliability.py's hypothesis test.
 FINEST_COVER_FACTOR = 0.7
 #: Cells per axis of the dense coarsest level.  16 rather than 32: with the local bound every
 #: analytic test field (thin plate, rods, sub-cell sphere) comes out as dense from a base of 8
@@ -145,7 +146,7 @@ FINEST_COVER_FACTOR = 0.7
 #: the 128^3 octree's coarse work; bench/bench_octree.py).
 DEFAULT_BASE_RESOLUTION = 16
 #: bound="local": the smallest base.  The slope is measured on the coarsest grid first; from a
-#: base of 4 cells a whole sphere three fine cells across was lost (1 of 3000 random unions of
+#: base of 4 cells a whole sphere three fine cells across is lost (1 of 3000 random unions of
 #: spheres and boxes, at every resolution from 64 to 256), from 8 and 16 nothing.
 MIN_LOCAL_BASE_RESOLUTION = 8
 

@@ -579,10 +579,10 @@ def test_two_balls_cover_is_exact():
 
 #: Fields and bounds far below their slope.  The last two need the re-checks: the torus's
 #: certified children of opposite signs share nodes (the sign set by one certification is wrong
-#: for the other, 116 interpolated sign-change ends before those nodes seeded the tracing); the
-#: two spheres have cells whose corners all became exact for their neighbours with a sign
-#: change, never refined (4 interpolated ends with the check that adds them to the candidates
-#: removed).
+#: for the other: without those nodes as tracing seeds, 116 sign-change ends stay interpolated);
+#: the two spheres have cells whose corners all became exact for their neighbours with a sign
+#: change, never refined (without the check that adds them to the candidates, 4 interpolated
+#: ends).
 LOW_BOUND_CASES = {
     **{
         f"{name}-{label}": (SHAPES[name], DEFAULT_BASE_RESOLUTION, kw)

@@ -34,6 +34,7 @@ def test_categories_and_synsets():
         "car",
         "chair",
         "display",
+        "freeform",
         "lamp",
         "loudspeaker",
         "rifle",
@@ -43,7 +44,8 @@ def test_categories_and_synsets():
         "watercraft",
     )
     assert set(SYNSET_IDS) == set(CATEGORIES)
-    assert all(len(v) == 8 and v.isdigit() for v in SYNSET_IDS.values())
+    shapenet = {c: v for c, v in SYNSET_IDS.items() if c != "freeform"}
+    assert all(len(v) == 8 and v.isdigit() for v in shapenet.values())
     assert len(set(SYNSET_IDS.values())) == len(CATEGORIES)
     assert SYNSET_IDS["chair"] == "03001627"
     assert SYNSET_IDS["airplane"] == "02691156"

@@ -45,6 +45,8 @@ def main(argv=None) -> int:
     p.add_argument("root", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
     p.add_argument("--per-category", type=int, default=6)
+    p.add_argument("--view", type=int, default=0, help="which view of each shape")
+    p.add_argument("--columns", type=int, default=None, help="tiles per row (default: --per-category)")
     importers.add_commands(sub)
     args = parser.parse_args(argv)
     if args.command == "generate":
@@ -69,7 +71,7 @@ def main(argv=None) -> int:
             return 2
         print(json.dumps(meta["counts"]))
     elif args.command == "preview":
-        preview(args.root, args.output, args.per_category)
+        preview(args.root, args.output, args.per_category, args.view, args.columns)
         print(args.output)
     else:
         return importers.run_command(args)

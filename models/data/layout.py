@@ -60,6 +60,7 @@ HELDOUT_FAMILIES: dict[str, tuple[str, str]] = {
     "car": ("equals", "pickup"),
     "chair": ("prefix", "sled/"),
     "display": ("equals", "crt"),
+    "freeform": ("equals", "arch"),
     "lamp": ("contains", "/tripod/"),
     "loudspeaker": ("equals", "column"),
     "rifle": ("equals", "shotgun"),

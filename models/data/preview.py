@@ -7,8 +7,10 @@ from pathlib import Path
 from PIL import Image, ImageDraw
 
 
-def preview(root: Path, output: Path, per_category: int = 6, view: int = 0) -> None:
-    """Contact sheet: one row per category, the first ``per_category`` shapes' view ``view``."""
+def preview(root: Path, output: Path, per_category: int = 6, view: int = 0, columns: int | None = None) -> None:
+    """Contact sheet: per category, view ``view`` of its first ``per_category`` shapes, in rows of
+    ``columns`` tiles (default: all of a category in one row); the category name on its first row."""
+    columns = columns or per_category
     rows = []
     for category_dir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
         tiles = []
@@ -19,13 +21,13 @@ def preview(root: Path, output: Path, per_category: int = 6, view: int = 0) -> N
                 im = Image.open(f).convert("RGBA")
                 bg = Image.new("RGBA", im.size, (255, 255, 255, 255))
                 tiles.append(Image.alpha_composite(bg, im).convert("RGB"))
-        if tiles:
-            rows.append((category_dir.name, tiles))
+        for start in range(0, len(tiles), columns):
+            rows.append((category_dir.name if start == 0 else "", tiles[start : start + columns]))
     if not rows:
         raise SystemExit(f"{root}: no rendered shapes found")
     tile = rows[0][1][0].size[0]
     label_w = 110
-    sheet = Image.new("RGB", (label_w + tile * per_category, tile * len(rows)), "white")
+    sheet = Image.new("RGB", (label_w + tile * columns, tile * len(rows)), "white")
     draw = ImageDraw.Draw(sheet)
     for r, (name, tiles) in enumerate(rows):
         draw.text((5, r * tile + tile // 2), name, fill="black")

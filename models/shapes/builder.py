@@ -19,6 +19,9 @@ class Assembly:
 
     def __init__(self) -> None:
         self.ops: list[tuple[str, Manifold, RGB]] = []
+        #: Keep only the largest connected solid: for generators whose random layouts can leave
+        #: a part floating (cut free, or placed over a gap), so that the result is one body.
+        self.largest_body_only = False
 
     def add(self, m: Manifold, rgb: RGB) -> None:
         self.ops.append(("add", m, clip_rgb(rgb)))
@@ -50,6 +53,8 @@ class Assembly:
         pieces = man.decompose()
         if len(pieces) > 1:  # drop zero-volume slivers that coplanar contacts can leave
             keep = [p for p in pieces if p.volume() > 1e-7]
+            if self.largest_body_only and len(keep) > 1:
+                keep = [max(keep, key=lambda piece: piece.volume())]
             if len(keep) < len(pieces):
                 man = Manifold.batch_boolean(keep, m3d.OpType.Add)
         return man, colour

@@ -19,6 +19,7 @@ from models.shapes import (
     car,
     chair,
     display,
+    freeform,
     lamp,
     loudspeaker,
     rifle,
@@ -36,6 +37,7 @@ CATEGORIES: tuple[str, ...] = (
     "car",
     "chair",
     "display",
+    "freeform",
     "lamp",
     "loudspeaker",
     "rifle",
@@ -46,7 +48,8 @@ CATEGORIES: tuple[str, ...] = (
 )
 
 
-#: ShapeNet Core synset (WordNet offset) of each category, as in 3D-R2N2's 13-class split.
+#: ShapeNet Core synset (WordNet offset) of each category, as in 3D-R2N2's 13-class split; "freeform"
+#: is no ShapeNet category and its id is its name (not 8 digits, so no ShapeNet folder matches it).
 SYNSET_IDS: dict[str, str] = {
     "airplane": "02691156",
     "bench": "02828884",
@@ -54,6 +57,7 @@ SYNSET_IDS: dict[str, str] = {
     "car": "02958343",
     "chair": "03001627",
     "display": "03211117",
+    "freeform": "freeform",
     "lamp": "03636649",
     "loudspeaker": "03691459",
     "rifle": "04090263",
@@ -100,6 +104,7 @@ GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
     "car": car.build,
     "chair": chair.build,
     "display": display.build,
+    "freeform": freeform.build,
     "lamp": lamp.build,
     "loudspeaker": loudspeaker.build,
     "rifle": rifle.build,

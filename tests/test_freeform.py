@@ -1,0 +1,89 @@
+"""The category-free shapes (models.shapes.freeform): valid solids, every grammar reachable,
+deterministic, thin parts present, the held-out grammar."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from disn_cli import conventions as cv
+from models.data import HELDOUT_FAMILIES, split_of_shape
+from models.shapes import CATEGORIES, SYNSET_IDS, make_shape, shape_rng
+from models.shapes.builder import pick
+from models.shapes.freeform import GRAMMARS
+
+
+def _drawn_grammar(seed: int) -> str:
+    """The grammar make_shape("freeform", seed) draws: the first draw of its random stream."""
+    return pick(shape_rng("freeform", seed), list(GRAMMARS))
+
+
+def _first_seeds() -> dict[str, int]:
+    first: dict[str, int] = {}
+    for seed in range(200):
+        first.setdefault(_drawn_grammar(seed), seed)
+    return first
+
+
+FIRST_SEED = _first_seeds()
+_cache: dict[int, trimesh.Trimesh] = {}
+
+
+def shape(seed: int) -> trimesh.Trimesh:
+    if seed not in _cache:
+        _cache[seed] = make_shape("freeform", seed)
+    return _cache[seed]
+
+
+def test_registered_like_a_category():
+    assert "freeform" in CATEGORIES and SYNSET_IDS["freeform"] == "freeform"
+    assert HELDOUT_FAMILIES["freeform"] == ("equals", "arch")
+    assert split_of_shape("freeform", 0, "arch") == "heldout"
+    assert split_of_shape("freeform", 9, "ladder") == "test"
+
+
+def test_every_grammar_is_reachable():
+    assert set(FIRST_SEED) == set(GRAMMARS)
+    for name, seed in FIRST_SEED.items():
+        assert shape(seed).metadata["variant"] == name
+
+
+@pytest.mark.parametrize("seed", list(range(24)) + sorted(FIRST_SEED.values()))
+def test_watertight_single_normalised_solid(seed):
+    m = shape(seed)
+    assert m.is_watertight and m.is_volume and m.volume > 0
+    assert m.body_count == 1
+    assert 50 < len(m.faces) < 30000
+    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+    assert abs(np.linalg.norm(v, axis=1).max() - 1.0) < 1e-6
+    centre, scale = cv.normalization(v, f)
+    assert np.abs(centre).max() < 1e-6 and abs(scale - 1.0) < 1e-6
+    colours = np.asarray(m.visual.face_colors)
+    assert colours.shape == (len(f), 4) and (colours[:, 3] == 255).all()
+    assert len(np.unique(colours[:, :3], axis=0)) >= 2
+    assert m.metadata["category"] == "freeform" and m.metadata["variant"] == _drawn_grammar(seed)
+
+
+def test_deterministic_per_seed():
+    a, b = make_shape("freeform", 5), make_shape("freeform", 5)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert np.array_equal(a.visual.face_colors, b.visual.face_colors)
+    c = make_shape("freeform", 6)
+    assert a.vertices.shape != c.vertices.shape or not np.allclose(a.vertices, c.vertices)
+
+
+def _thickness(mesh: trimesh.Trimesh, count: int = 1500) -> np.ndarray:
+    """Local thickness at random surface points: the distance along the inward normal to the
+    next surface (normalised units); points whose ray escapes are left out."""
+    points, faces = trimesh.sample.sample_surface(mesh, count, seed=0)
+    normals = mesh.face_normals[faces]
+    origins = points - normals * 1e-5
+    hits, rays, _ = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
+    return np.linalg.norm(hits - origins[rays], axis=1)
+
+
+def test_thin_parts_are_present():
+    """Rods and plates of 0.02-0.07 nominal stay under 0.04 after normalisation in many shapes."""
+    thin = [np.mean(_thickness(shape(seed)) < 0.04) for seed in range(24)]
+    assert sum(share > 0.1 for share in thin) >= 6, thin

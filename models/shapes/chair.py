@@ -86,6 +86,130 @@ def _chair_back(rng, assembly: Assembly, kind, Wb, hb, bt, col_frame, col_panel,
     assembly.add_all(parts, rot_z(tilt), (x0, y0, 0.0))
 
 
+def _sled_base(rng, assembly: Assembly, D, W, leg_col, ys):
+    """Two bent tubes (sled / cantilever base) under a seat at height ys, joined by two cross tubes."""
+    tr = uniform(rng, 0.012, 0.02)
+    zl = W / 2 - uniform(rng, 0.02, 0.08)
+    xf, xr = D / 2 - uniform(rng, 0.03, 0.12), -D / 2 + uniform(rng, 0.03, 0.12)
+    for sz in (-1, 1):
+        z = sz * zl
+        pts = [
+            (xf, ys + 0.01, z),
+            (xf + uniform(rng, 0, 0.08), tr, z),
+            (xr - 0.03, tr, z),
+            (xr, ys + 0.01, z),
+        ]
+        assembly.add(tube(pts, tr, 10), leg_col)
+    assembly.add(cyl((xr, ys - 0.02, -zl), (xr, ys - 0.02, zl), tr, seg=10), leg_col)
+    assembly.add(cyl((xf, ys - 0.02, -zl), (xf, ys - 0.02, zl), tr, seg=10), leg_col)
+
+
+def _pedestal_base(rng, assembly: Assembly, leg_col, ys):
+    """A swivel column on five (castored or gliding) arms or on a disc, under a seat at height ys."""
+    r = uniform(rng, 0.025, 0.045)
+    hub_y = uniform(rng, 0.08, 0.13)
+    assembly.add(cyl((0, hub_y, 0), (0, ys + 0.01, 0), r, seg=18), leg_col)
+    assembly.add(cyl((0, hub_y, 0), (0, hub_y + uniform(rng, 0.15, 0.3), 0), r * 1.6, seg=18), leg_col)
+    assembly.add(box((0, ys - 0.02, 0), (0.25, 0.05, 0.22)), DARK)
+    if rng.random() < 0.75:
+        n = 5
+        Ra = uniform(rng, 0.32, 0.45)
+        aw = uniform(rng, 0.035, 0.055)
+        wheels = rng.random() < 0.8
+        ph = uniform(rng, 0, 72)
+        assembly.add(cyl((0, hub_y - 0.03, 0), (0, hub_y + 0.04, 0), r * 1.9, seg=18), leg_col)
+        for i in range(n):
+            a = np.radians(ph + 360 * i / n)
+            d = np.array([np.cos(a), 0, np.sin(a)])
+            end = d * Ra + np.array([0, 0.07 if wheels else 0.03, 0])
+            assembly.add(bar((0, hub_y, 0), end, aw, aw * 0.8), leg_col)
+            if wheels:
+                assembly.add(cyl(end, end - (0, 0.035, 0), 0.012, seg=8), DARK)
+                wr = 0.03
+                c = end * (1, 0, 1) + (0, wr, 0) + d * 0.01
+                e = np.array([-np.sin(a), 0.0, np.cos(a)]) * 0.0175
+                assembly.add(cyl(c - e, c + e, wr, seg=14), RUBBER)
+            else:
+                assembly.add(sphere(end * (1, 0, 1) + (0, 0.02, 0), 0.025, 10), DARK)
+    else:
+        Rd = uniform(rng, 0.25, 0.38)
+        prof = [
+            (0, 0),
+            (Rd, 0),
+            (Rd * 0.92, 0.03),
+            (r * 1.8, hub_y * 0.6),
+            (r * 1.8, hub_y + 0.03),
+            (0, hub_y + 0.03),
+        ]
+        assembly.add(revolve(prof, "y", seg=40), leg_col)
+
+
+def _four_legs(rng, assembly: Assembly, D, W, leg_col, wood, ys):
+    """Four (optionally splayed, tapered) legs with stretchers and an apron under a seat at height ys."""
+    lt = uniform(rng, 0.035, 0.07)
+    round_ = rng.random() < 0.5
+    taper = uniform(rng, 0.55, 0.9) if rng.random() < 0.5 else 1.0
+    inset = uniform(rng, 0.0, 0.07)
+    splay = uniform(rng, 0.01, 0.07) if rng.random() < 0.3 else 0.0
+    xl, zl = D / 2 - lt / 2 - inset, W / 2 - lt / 2 - inset
+    tops = [(sx * xl, ys + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+    bots = splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
+    st = pick(rng, [None, "H", "box", "side"], [0.35, 0.2, 0.3, 0.15])
+    if st is not None:
+        f = uniform(rng, 0.15, 0.4)
+        y = f * ys
+        mid = [(vec(b) * (1 - f) + vec(p) * f) for b, p in zip(bots, tops, strict=True)]
+        sr = uniform(rng, 0.011, 0.018)
+        fb = {(int(np.sign(p[0])), int(np.sign(p[2]))): p for p in mid}
+        for p in fb.values():
+            p[1] = y
+        pairs = []
+        if st in ("box", "side"):
+            pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)])]
+        if st == "box":
+            pairs += [(fb[(1, -1)], fb[(1, 1)]), (fb[(-1, -1)], fb[(-1, 1)])]
+        if st == "H":
+            a = (fb[(-1, -1)] + fb[(1, -1)]) / 2
+            b = (fb[(-1, 1)] + fb[(1, 1)]) / 2
+            pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)]), (a, b)]
+        for a, b in pairs:
+            assembly.add(cyl(a, b, sr, seg=10), leg_col)
+    if leg_col == wood and rng.random() < 0.6:
+        ah = uniform(rng, 0.04, 0.09)
+        at = 0.022
+        yA = ys - ah / 2 + 0.002
+        assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+        assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+        assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
+        assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
+
+
+def _arm_rests(rng, assembly: Assembly, D, H, W, leg_col, seat_col, t, tilt, upholstered, x0):
+    """Two arm rests on posts, from the back (x0, tilted by tilt degrees) to near the seat front."""
+    ha = uniform(rng, 0.18, 0.3)
+    aw = uniform(rng, 0.045, 0.08)
+    ath = uniform(rng, 0.025, 0.045)
+    xa1 = D / 2 - uniform(rng, 0.02, 0.15)
+    xa0 = x0 - np.tan(np.radians(tilt)) * ha - 0.01
+    za = W / 2 - aw / 2 + uniform(rng, 0.0, 0.01)
+    zsup = min(za, W / 2 - 0.035)
+    arm_col = seat_col if (upholstered and rng.random() < 0.5) else leg_col
+    for sz in (-1, 1):
+        assembly.add(rbox(((xa0 + xa1) / 2, H + ha, sz * za), (xa1 - xa0, ath, aw), aw / 2.5), arm_col)
+        xs = xa1 - uniform(rng, 0.04, 0.15)
+        assembly.add(
+            cyl(
+                (xs, H - t / 2, sz * zsup),
+                (xs, H + ha, sz * zsup),
+                uniform(rng, 0.013, 0.02),
+                seg=12,
+            ),
+            leg_col,
+        )
+        xb = x0 + 0.04
+        assembly.add(cyl((xb, H - t / 2, sz * zsup), (xb, H + ha, sz * zsup), 0.015, seg=10), leg_col)
+
+
 def build(rng, assembly: Assembly) -> str:
     W = uniform(rng, 0.85, 1.1)
     D = uniform(rng, 0.8, 1.05)
@@ -109,94 +233,11 @@ def build(rng, assembly: Assembly) -> str:
         assembly.add(rbox((0, H - t / 2, 0), (D, t, W), uniform(rng, 0.0, 0.12)), seat_col)
 
     if base == "legs":
-        lt = uniform(rng, 0.035, 0.07)
-        round_ = rng.random() < 0.5
-        taper = uniform(rng, 0.55, 0.9) if rng.random() < 0.5 else 1.0
-        inset = uniform(rng, 0.0, 0.07)
-        splay = uniform(rng, 0.01, 0.07) if rng.random() < 0.3 else 0.0
-        xl, zl = D / 2 - lt / 2 - inset, W / 2 - lt / 2 - inset
-        tops = [(sx * xl, ys + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
-        bots = splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
-        st = pick(rng, [None, "H", "box", "side"], [0.35, 0.2, 0.3, 0.15])
-        if st is not None:
-            f = uniform(rng, 0.15, 0.4)
-            y = f * ys
-            mid = [(vec(b) * (1 - f) + vec(p) * f) for b, p in zip(bots, tops, strict=True)]
-            sr = uniform(rng, 0.011, 0.018)
-            fb = {(int(np.sign(p[0])), int(np.sign(p[2]))): p for p in mid}
-            for p in fb.values():
-                p[1] = y
-            pairs = []
-            if st in ("box", "side"):
-                pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)])]
-            if st == "box":
-                pairs += [(fb[(1, -1)], fb[(1, 1)]), (fb[(-1, -1)], fb[(-1, 1)])]
-            if st == "H":
-                a = (fb[(-1, -1)] + fb[(1, -1)]) / 2
-                b = (fb[(-1, 1)] + fb[(1, 1)]) / 2
-                pairs += [(fb[(-1, -1)], fb[(1, -1)]), (fb[(-1, 1)], fb[(1, 1)]), (a, b)]
-            for a, b in pairs:
-                assembly.add(cyl(a, b, sr, seg=10), leg_col)
-        if leg_col == wood and rng.random() < 0.6:
-            ah = uniform(rng, 0.04, 0.09)
-            at = 0.022
-            yA = ys - ah / 2 + 0.002
-            assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
-            assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
-            assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
-            assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
+        _four_legs(rng, assembly, D, W, leg_col, wood, ys)
     elif base == "pedestal":
-        r = uniform(rng, 0.025, 0.045)
-        hub_y = uniform(rng, 0.08, 0.13)
-        assembly.add(cyl((0, hub_y, 0), (0, ys + 0.01, 0), r, seg=18), leg_col)
-        assembly.add(cyl((0, hub_y, 0), (0, hub_y + uniform(rng, 0.15, 0.3), 0), r * 1.6, seg=18), leg_col)
-        assembly.add(box((0, ys - 0.02, 0), (0.25, 0.05, 0.22)), DARK)
-        if rng.random() < 0.75:
-            n = 5
-            Ra = uniform(rng, 0.32, 0.45)
-            aw = uniform(rng, 0.035, 0.055)
-            wheels = rng.random() < 0.8
-            ph = uniform(rng, 0, 72)
-            assembly.add(cyl((0, hub_y - 0.03, 0), (0, hub_y + 0.04, 0), r * 1.9, seg=18), leg_col)
-            for i in range(n):
-                a = np.radians(ph + 360 * i / n)
-                d = np.array([np.cos(a), 0, np.sin(a)])
-                end = d * Ra + np.array([0, 0.07 if wheels else 0.03, 0])
-                assembly.add(bar((0, hub_y, 0), end, aw, aw * 0.8), leg_col)
-                if wheels:
-                    assembly.add(cyl(end, end - (0, 0.035, 0), 0.012, seg=8), DARK)
-                    wr = 0.03
-                    c = end * (1, 0, 1) + (0, wr, 0) + d * 0.01
-                    e = np.array([-np.sin(a), 0.0, np.cos(a)]) * 0.0175
-                    assembly.add(cyl(c - e, c + e, wr, seg=14), RUBBER)
-                else:
-                    assembly.add(sphere(end * (1, 0, 1) + (0, 0.02, 0), 0.025, 10), DARK)
-        else:
-            Rd = uniform(rng, 0.25, 0.38)
-            prof = [
-                (0, 0),
-                (Rd, 0),
-                (Rd * 0.92, 0.03),
-                (r * 1.8, hub_y * 0.6),
-                (r * 1.8, hub_y + 0.03),
-                (0, hub_y + 0.03),
-            ]
-            assembly.add(revolve(prof, "y", seg=40), leg_col)
+        _pedestal_base(rng, assembly, leg_col, ys)
     else:  # sled / cantilever tubes
-        tr = uniform(rng, 0.012, 0.02)
-        zl = W / 2 - uniform(rng, 0.02, 0.08)
-        xf, xr = D / 2 - uniform(rng, 0.03, 0.12), -D / 2 + uniform(rng, 0.03, 0.12)
-        for sz in (-1, 1):
-            z = sz * zl
-            pts = [
-                (xf, ys + 0.01, z),
-                (xf + uniform(rng, 0, 0.08), tr, z),
-                (xr - 0.03, tr, z),
-                (xr, ys + 0.01, z),
-            ]
-            assembly.add(tube(pts, tr, 10), leg_col)
-        assembly.add(cyl((xr, ys - 0.02, -zl), (xr, ys - 0.02, zl), tr, seg=10), leg_col)
-        assembly.add(cyl((xf, ys - 0.02, -zl), (xf, ys - 0.02, zl), tr, seg=10), leg_col)
+        _sled_base(rng, assembly, D, W, leg_col, ys)
 
     kind = pick(rng, ["solid", "slats_v", "slats_h", "spindle", "frame"], [0.35, 0.17, 0.17, 0.13, 0.18])
     if base == "pedestal" and kind in ("spindle", "slats_v"):
@@ -218,26 +259,5 @@ def build(rng, assembly: Assembly) -> str:
     _chair_back(rng, assembly, kind, Wb, hb, bt, col_frame, col_panel, x0, H + gap - 0.005, tilt)
 
     if rng.random() < 0.35:  # arm rests
-        ha = uniform(rng, 0.18, 0.3)
-        aw = uniform(rng, 0.045, 0.08)
-        ath = uniform(rng, 0.025, 0.045)
-        xa1 = D / 2 - uniform(rng, 0.02, 0.15)
-        xa0 = x0 - np.tan(np.radians(tilt)) * ha - 0.01
-        za = W / 2 - aw / 2 + uniform(rng, 0.0, 0.01)
-        zsup = min(za, W / 2 - 0.035)
-        arm_col = seat_col if (upholstered and rng.random() < 0.5) else leg_col
-        for sz in (-1, 1):
-            assembly.add(rbox(((xa0 + xa1) / 2, H + ha, sz * za), (xa1 - xa0, ath, aw), aw / 2.5), arm_col)
-            xs = xa1 - uniform(rng, 0.04, 0.15)
-            assembly.add(
-                cyl(
-                    (xs, H - t / 2, sz * zsup),
-                    (xs, H + ha, sz * zsup),
-                    uniform(rng, 0.013, 0.02),
-                    seg=12,
-                ),
-                leg_col,
-            )
-            xb = x0 + 0.04
-            assembly.add(cyl((xb, H - t / 2, sz * zsup), (xb, H + ha, sz * zsup), 0.015, seg=10), leg_col)
+        _arm_rests(rng, assembly, D, H, W, leg_col, seat_col, t, tilt, upholstered, x0)
     return f"{base}/{kind}"

@@ -68,17 +68,122 @@ def _nacelle(c, Ln, Rn, col, fan_col, seg=24) -> list[tuple[Manifold, RGB, str]]
     return [(body, col, "add"), (cut, fan_col, "cut"), (spinner, shaded(col, 0.8), "add")]
 
 
-def build(rng, assembly: Assembly) -> str:
-    kind = pick(rng, ["airliner", "fighter", "prop", "bizjet"], [0.38, 0.22, 0.24, 0.16])
-    if kind == "fighter":
-        body = jitter(rng, pick(rng, [(120, 128, 136), (90, 100, 80), (60, 64, 70), (170, 175, 180)]), 8)
-        wing_col, tail_col = body, body
+def _airliner_engines(rng, assembly: Assembly, R, body, le_at, metal, span, variant):
+    """Two or four podded engines under the wings (nacelles on pylons)."""
+    ne = 2 if rng.random() < 0.7 else 4
+    fr = [uniform(rng, 0.3, 0.4)] if ne == 2 else [uniform(rng, 0.28, 0.35), uniform(rng, 0.58, 0.68)]
+    Ln, Rn = uniform(rng, 0.22, 0.32), R * uniform(rng, 0.5, 0.75)
+    for f in fr:
+        for sz in (-1, 1):
+            z = f * span
+            xl, yl, c = le_at(z)
+            cn = (xl + Ln * uniform(rng, 0.05, 0.3), yl - Rn - 0.035, sz * z)
+            for m, col, op in _nacelle(cn, Ln, Rn, metal if rng.random() < 0.3 else body, DARK):
+                (assembly.add if op == "add" else assembly.cut)(m, col)
+            assembly.add(
+                bar(
+                    (cn[0] - Ln * 0.3, cn[1] + Rn * 0.6, cn[2]),
+                    (xl - 0.35 * c, yl, cn[2]),
+                    0.02,
+                    0.04,
+                ),
+                body,
+            )
+    variant += f"/{ne}eng"
+    return variant
+
+
+def _bizjet_engines(rng, assembly: Assembly, R, body, tail_len, tail_r, tail_up, x0):
+    """Two engines on the rear fuselage, on short pylons."""
+    Ln, Rn = uniform(rng, 0.2, 0.26), R * uniform(rng, 0.5, 0.65)
+    xe = x0 + tail_len + uniform(rng, -0.05, 0.08)
+    ye, re = _tail_y(xe, x0, R, tail_len, tail_r, tail_up)
+    for sz in (-1, 1):
+        cn = (xe, ye + re * 0.3, sz * (re + Rn + 0.04))
+        for m, col, op in _nacelle(cn, Ln, Rn, body, DARK):
+            (assembly.add if op == "add" else assembly.cut)(m, col)
+        assembly.add(
+            bar((xe - 0.03, ye + re * 0.3, 0), (xe - 0.03, ye + re * 0.3, cn[2]), 0.025, 0.03),
+            body,
+        )
+
+
+def _propeller_engines(rng, assembly: Assembly, R, body, le_at, span, x1, xw, variant):
+    """A nose propeller, or two wing nacelles with propellers (twin)."""
+    nb = int(rng.integers(2, 5))
+    pcol = pick(rng, [DARK, (40, 40, 44), (180, 180, 185)])
+    if rng.random() < 0.5:
+        assembly.add(cyl((x1 - 0.03, 0, 0), (x1 + 0.06, 0, 0), R * 0.45, 0.006, 16), shaded(body, 0.8))
+        propeller(assembly, rng, (x1 + 0.0, 0, 0), nb, uniform(rng, 0.18, 0.26), pcol, shaded(body, 0.8), R * 0.3)
+        variant += "/nose"
     else:
-        body = jitter(rng, pick(rng, [(240, 240, 242), (225, 228, 232), (200, 204, 210), (250, 250, 250)]), 4)
-        wing_col = jitter(rng, (190, 194, 200), 6) if rng.random() < 0.6 else body
-        tail_col = paint_rgb(rng) if rng.random() < 0.6 else body
-    metal = metal_rgb(rng, [0, 3])
-    x0, x1 = -1.0, 1.0
+        Ln, Rn = uniform(rng, 0.2, 0.28), R * uniform(rng, 0.45, 0.6)
+        z = uniform(rng, 0.25, 0.35) * span
+        for sz in (-1, 1):
+            xl, yl, c = le_at(z)
+            cn = np.array([xl - c * 0.3 + Ln / 2, yl, sz * z])
+            assembly.add(
+                revolve(
+                    [
+                        (0, -Ln / 2),
+                        (Rn * 0.6, -Ln / 2),
+                        (Rn, 0),
+                        (Rn * 0.9, Ln / 2),
+                        (0, Ln / 2),
+                    ],
+                    "x",
+                    cn,
+                    20,
+                ),
+                body,
+            )
+            propeller(
+                assembly,
+                rng,
+                cn + (Ln / 2, 0, 0),
+                nb,
+                uniform(rng, 0.14, 0.2),
+                pcol,
+                shaded(body, 0.8),
+                Rn * 0.5,
+            )
+        variant += "/twin"
+    if rng.random() < 0.5:  # fixed landing gear
+        for sz in (-1, 1):
+            base = np.array([xw - 0.05, -R * 0.7, sz * R * 0.6])
+            foot = np.array([xw - 0.05, -R - 0.14, sz * (R + 0.1)])
+            assembly.add(cyl(base, foot, 0.012, seg=8), DARK)
+            assembly.add(cyl_axis(foot, "z", 0.03, 0.04, seg=16), RUBBER)
+        assembly.add(cyl((x1 - 0.2, -R * 0.7, 0), (x1 - 0.2, -R - 0.12, 0), 0.012, seg=8), DARK)
+        assembly.add(cyl_axis((x1 - 0.2, -R - 0.12, 0), "z", 0.025, 0.035, seg=16), RUBBER)
+    return variant
+
+
+def _fighter_engines(rng, assembly: Assembly, R, body, le_at, span, tail_r, x0, xw):
+    """Exhaust nozzles at the tail and air intakes on the fuselage sides."""
+    assembly.cut(cyl_axis((x0, 0, 0), "x", 0.06, tail_r * 0.8, seg=20), DARK)
+    if rng.random() < 0.6:
+        for sz in (-1, 1):
+            assembly.add(
+                box((xw + 0.15, -R * 0.1, sz * R * 0.95), (0.45, R * 1.2, R * 0.7)),
+                shaded(body, 0.9),
+            )
+    if rng.random() < 0.4:
+        for sz in (-1, 1):
+            xl, yl, c = le_at(span * 0.98)
+            assembly.add(
+                cyl(
+                    (xl - c - 0.1, yl, sz * span * 0.98),
+                    (xl + 0.15, yl, sz * span * 0.98),
+                    0.015,
+                    seg=10,
+                ),
+                (220, 220, 220),
+            )
+
+
+def _proportions(rng, kind):
+    """Fuselage radius and shape, main wing planform and position of a kind of airplane."""
     if kind == "airliner":
         R = uniform(rng, 0.07, 0.1)
         nose_len, nose_pow, tail_len, tail_r, tail_up = (
@@ -140,6 +245,21 @@ def build(rng, assembly: Assembly) -> str:
             uniform(rng, 2, 5),
         )
         xw, yw = uniform(rng, -0.15, 0.02), -0.55 * R
+    return R, cr, dih, nose_len, nose_pow, span, sweep, tail_len, tail_r, tail_up, taper, tr, xw, yw
+
+
+def build(rng, assembly: Assembly) -> str:
+    kind = pick(rng, ["airliner", "fighter", "prop", "bizjet"], [0.38, 0.22, 0.24, 0.16])
+    if kind == "fighter":
+        body = jitter(rng, pick(rng, [(120, 128, 136), (90, 100, 80), (60, 64, 70), (170, 175, 180)]), 8)
+        wing_col, tail_col = body, body
+    else:
+        body = jitter(rng, pick(rng, [(240, 240, 242), (225, 228, 232), (200, 204, 210), (250, 250, 250)]), 4)
+        wing_col = jitter(rng, (190, 194, 200), 6) if rng.random() < 0.6 else body
+        tail_col = paint_rgb(rng) if rng.random() < 0.6 else body
+    metal = metal_rgb(rng, [0, 3])
+    x0, x1 = -1.0, 1.0
+    R, cr, dih, nose_len, nose_pow, span, sweep, tail_len, tail_r, tail_up, taper, tr, xw, yw = _proportions(rng, kind)
     assembly.add(_fuselage(x0, x1, R, nose_len, nose_pow, tail_len, tail_r, tail_up), body)
     # cockpit windows
     if kind == "fighter":
@@ -208,103 +328,11 @@ def build(rng, assembly: Assembly) -> str:
     # engines
     variant = kind
     if kind == "airliner":
-        ne = 2 if rng.random() < 0.7 else 4
-        fr = [uniform(rng, 0.3, 0.4)] if ne == 2 else [uniform(rng, 0.28, 0.35), uniform(rng, 0.58, 0.68)]
-        Ln, Rn = uniform(rng, 0.22, 0.32), R * uniform(rng, 0.5, 0.75)
-        for f in fr:
-            for sz in (-1, 1):
-                z = f * span
-                xl, yl, c = le_at(z)
-                cn = (xl + Ln * uniform(rng, 0.05, 0.3), yl - Rn - 0.035, sz * z)
-                for m, col, op in _nacelle(cn, Ln, Rn, metal if rng.random() < 0.3 else body, DARK):
-                    (assembly.add if op == "add" else assembly.cut)(m, col)
-                assembly.add(
-                    bar(
-                        (cn[0] - Ln * 0.3, cn[1] + Rn * 0.6, cn[2]),
-                        (xl - 0.35 * c, yl, cn[2]),
-                        0.02,
-                        0.04,
-                    ),
-                    body,
-                )
-        variant += f"/{ne}eng"
+        variant = _airliner_engines(rng, assembly, R, body, le_at, metal, span, variant)
     elif kind == "bizjet":
-        Ln, Rn = uniform(rng, 0.2, 0.26), R * uniform(rng, 0.5, 0.65)
-        xe = x0 + tail_len + uniform(rng, -0.05, 0.08)
-        ye, re = _tail_y(xe, x0, R, tail_len, tail_r, tail_up)
-        for sz in (-1, 1):
-            cn = (xe, ye + re * 0.3, sz * (re + Rn + 0.04))
-            for m, col, op in _nacelle(cn, Ln, Rn, body, DARK):
-                (assembly.add if op == "add" else assembly.cut)(m, col)
-            assembly.add(
-                bar((xe - 0.03, ye + re * 0.3, 0), (xe - 0.03, ye + re * 0.3, cn[2]), 0.025, 0.03),
-                body,
-            )
+        _bizjet_engines(rng, assembly, R, body, tail_len, tail_r, tail_up, x0)
     elif kind == "prop":
-        nb = int(rng.integers(2, 5))
-        pcol = pick(rng, [DARK, (40, 40, 44), (180, 180, 185)])
-        if rng.random() < 0.5:
-            assembly.add(cyl((x1 - 0.03, 0, 0), (x1 + 0.06, 0, 0), R * 0.45, 0.006, 16), shaded(body, 0.8))
-            propeller(assembly, rng, (x1 + 0.0, 0, 0), nb, uniform(rng, 0.18, 0.26), pcol, shaded(body, 0.8), R * 0.3)
-            variant += "/nose"
-        else:
-            Ln, Rn = uniform(rng, 0.2, 0.28), R * uniform(rng, 0.45, 0.6)
-            z = uniform(rng, 0.25, 0.35) * span
-            for sz in (-1, 1):
-                xl, yl, c = le_at(z)
-                cn = np.array([xl - c * 0.3 + Ln / 2, yl, sz * z])
-                assembly.add(
-                    revolve(
-                        [
-                            (0, -Ln / 2),
-                            (Rn * 0.6, -Ln / 2),
-                            (Rn, 0),
-                            (Rn * 0.9, Ln / 2),
-                            (0, Ln / 2),
-                        ],
-                        "x",
-                        cn,
-                        20,
-                    ),
-                    body,
-                )
-                propeller(
-                    assembly,
-                    rng,
-                    cn + (Ln / 2, 0, 0),
-                    nb,
-                    uniform(rng, 0.14, 0.2),
-                    pcol,
-                    shaded(body, 0.8),
-                    Rn * 0.5,
-                )
-            variant += "/twin"
-        if rng.random() < 0.5:  # fixed landing gear
-            for sz in (-1, 1):
-                base = np.array([xw - 0.05, -R * 0.7, sz * R * 0.6])
-                foot = np.array([xw - 0.05, -R - 0.14, sz * (R + 0.1)])
-                assembly.add(cyl(base, foot, 0.012, seg=8), DARK)
-                assembly.add(cyl_axis(foot, "z", 0.03, 0.04, seg=16), RUBBER)
-            assembly.add(cyl((x1 - 0.2, -R * 0.7, 0), (x1 - 0.2, -R - 0.12, 0), 0.012, seg=8), DARK)
-            assembly.add(cyl_axis((x1 - 0.2, -R - 0.12, 0), "z", 0.025, 0.035, seg=16), RUBBER)
+        variant = _propeller_engines(rng, assembly, R, body, le_at, span, x1, xw, variant)
     else:  # fighter
-        assembly.cut(cyl_axis((x0, 0, 0), "x", 0.06, tail_r * 0.8, seg=20), DARK)
-        if rng.random() < 0.6:
-            for sz in (-1, 1):
-                assembly.add(
-                    box((xw + 0.15, -R * 0.1, sz * R * 0.95), (0.45, R * 1.2, R * 0.7)),
-                    shaded(body, 0.9),
-                )
-        if rng.random() < 0.4:
-            for sz in (-1, 1):
-                xl, yl, c = le_at(span * 0.98)
-                assembly.add(
-                    cyl(
-                        (xl - c - 0.1, yl, sz * span * 0.98),
-                        (xl + 0.15, yl, sz * span * 0.98),
-                        0.015,
-                        seg=10,
-                    ),
-                    (220, 220, 220),
-                )
+        _fighter_engines(rng, assembly, R, body, le_at, span, tail_r, x0, xw)
     return variant

@@ -48,9 +48,36 @@ def _eval_args(args, **overrides) -> argparse.Namespace:
     return base
 
 
+def object_categories() -> list[str]:
+    """The procedural object categories (the category-free "freeform" shapes left out)."""
+    from models.shapes import CATEGORIES
+
+    return [c for c in CATEGORIES if c != "freeform"]
+
+
 def run_synthetic(args) -> dict:
-    ns = _eval_args(args, split=list(args.splits), shapes=args.shapes)
+    categories = args.categories or object_categories()
+    ns = _eval_args(args, split=list(args.splits), shapes=args.shapes, categories=categories)
     return evaluate.run(ns)
+
+
+def merge_synthetic(old: dict, new: dict) -> dict:
+    """``new`` plus the splits of ``old`` that ``new`` did not evaluate (parts run separately,
+    e.g. ``--splits heldout`` then ``--splits test``); each split keeps the meta of its run."""
+    runs = {s: new["meta"] for s in new["rows"]}
+    for split in old.get("rows", {}):
+        if split in new["rows"]:
+            continue
+        for key in ("independent", "summary", "shape_ids", "rows"):
+            new[key][split] = old[key][split]
+        runs[split] = old.get("meta_by_split", {}).get(split, old["meta"])
+    order = [s for s in ("test", "heldout", "val", "train", "all") if s in new["rows"]]
+    order += [s for s in new["rows"] if s not in order]
+    for key in ("independent", "summary", "shape_ids", "rows"):
+        new[key] = {s: new[key][s] for s in order}
+    new["meta_by_split"] = {s: runs[s] for s in order}
+    new["meta"] = {**new["meta"], "splits": order, "shapes_per_split": {s: len(new["shape_ids"][s]) for s in order}}
+    return new
 
 
 def run_calibration(args) -> dict:
@@ -63,12 +90,14 @@ def run_calibration(args) -> dict:
             views=args.calibration_views,
             level=level,
             cameras=["est"],
+            categories=args.categories or object_categories(),
         )
         per_level[str(level)] = evaluate.run(ns)
-    table = {
-        level: {"val": r["independent"]["val"]["mean"]["est"], "val_thin": r["independent"]["val"]["thin mean"]["est"]}
-        for level, r in per_level.items()
-    }
+    table = {}
+    for level, r in per_level.items():
+        groups = r["independent"].get("val", {})
+        if "mean" in groups:
+            table[level] = {"val": groups["mean"]["est"], "val_thin": groups.get("thin mean", {}).get("est")}
     return {"levels": table, "runs": per_level}
 
 
@@ -101,12 +130,13 @@ def report(out: Path, meta: dict) -> str:
         s = parts["synthetic"]
         m = s["meta"]
         lines += [
-            f"## Procedural data ({m['data']}; {m['view_selection']}; {m['resolution']}^3; framing {m['framing']})",
+            f"## Procedural data ({m['data']}; {m['view_selection']}; {m['resolution']}^3; framing {m['framing']}; "
+            f"paper's EMD {'on' if m.get('paper_emd', True) else 'off'})",
             "",
-            f"`{meta.get('commands', {}).get('synthetic', '')}`",
+            *[f"`{c}`" for k, c in meta.get("commands", {}).items() if k.startswith("synthetic")],
             "",
             f"Shapes per split: {m['shapes_per_split']} (seeded selection, shape seed {m['shape_seed']}; index: "
-            f"{m['index']}).",
+            f"{m['index']}; selected from the shapes present when each split ran, ids in results.json).",
             "",
         ]
         text = evaluate.markdown_independent(
@@ -129,7 +159,7 @@ def report(out: Path, meta: dict) -> str:
             "|---|---|---|---|---|---|---|---|",
         ]
         for level, e in c["levels"].items():
-            v, t = e["val"], e["val_thin"]
+            v, t = e["val"], e["val_thin"] or {"extent_median": None, "iou_pct": float("nan")}
             lines.append(
                 f"| {level} | {_ext(v['extent_median'])} | {v['iou_pct']:.1f} | {v['f2']:.3f} | "
                 f"{v['chamfer_x100']:.2f} | {v['paper_iou_pct']:.1f} | {_ext(t['extent_median'])} | "
@@ -169,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--parts", nargs="+", default=list(PARTS), choices=[*PARTS, "report"])
     parser.add_argument("--splits", nargs="+", default=["test", "heldout"])
+    parser.add_argument(
+        "--categories", nargs="+", default=None, help="procedural categories (default: all but freeform)"
+    )
     parser.add_argument("--shapes", type=int, default=40, help="shapes per split (seeded, spread over categories)")
     parser.add_argument("--views", default="2", help="'all' or N views per shape (seeded uniform draw)")
     parser.add_argument("--view-seed", type=int, default=0)
@@ -206,10 +239,13 @@ def main(argv=None) -> int:
             continue
         t = time.perf_counter()
         result = runners[part](args)
+        if part == "synthetic" and (args.out / "synthetic.json").exists():
+            result = merge_synthetic(json.loads((args.out / "synthetic.json").read_text()), result)
         (args.out / f"{part}.json").write_text(json.dumps(result, indent=1))
         if meta_path.exists():  # another process may have run other parts meanwhile
             meta = {**json.loads(meta_path.read_text()), **{k: v for k, v in meta.items() if k.startswith("model")}}
-        meta.setdefault("commands", {})[part] = command
+        key = part if part != "synthetic" else "synthetic " + " ".join(args.splits)
+        meta.setdefault("commands", {})[key] = command
         meta.setdefault("seconds", {})[part] = round(time.perf_counter() - t, 1)
         meta_path.write_text(json.dumps(meta, indent=1))
     print(report(args.out, meta))

@@ -1,0 +1,182 @@
+"""The evaluation: view and shape selection, the independent scorer on analytic cases, and the
+suite end to end on a tiny generated set with the shipped model."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from models import evaluate, evaluate_suite, scoring
+from models.evaluate_real import SHARED
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------------------------------
+# selection
+
+
+def test_views_all_and_parse():
+    assert evaluate.select_views(12, "all", 0, "chair/chair_00009") == list(range(12))
+    assert evaluate.select_views(3, "5", 0, "chair/chair_00009") == [0, 1, 2]
+    assert evaluate.parse_views("all") is None and evaluate.parse_views("2") == 2
+    with pytest.raises(ValueError):
+        evaluate.parse_views("0")
+    assert "view seed 7" in evaluate.views_label("2", 7) and evaluate.views_label("all", 0) == "all views"
+
+
+def test_views_seeded():
+    a = evaluate.select_views(24, "2", 0, "chair/chair_00009")
+    assert a == evaluate.select_views(24, "2", 0, "chair/chair_00009")  # same seed, same views
+    assert len(a) == 2 and len(set(a)) == 2 and a == sorted(a)
+    draws = {tuple(evaluate.select_views(24, "2", s, "chair/chair_00009")) for s in range(20)}
+    assert len(draws) > 10  # the seed changes the draw
+    per_shape = {tuple(evaluate.select_views(24, "2", 0, f"chair/chair_{i:05d}")) for i in range(20)}
+    assert len(per_shape) > 10  # and so does the shape
+
+
+def test_views_uniform():
+    """Every view is drawn about equally often (not view 00, the near-front one, always)."""
+    count, n, shapes = 12, 2, 6000
+    hits = Counter()
+    for i in range(shapes):
+        hits.update(evaluate.select_views(count, str(n), 0, f"table/table_{i:05d}"))
+    expected = shapes * n / count
+    freq = np.array([hits[v] for v in range(count)])
+    # binomial sd ~ sqrt(1000 * 11 / 12) ~ 30; 5 sd
+    assert np.all(np.abs(freq - expected) < 5 * np.sqrt(expected)), freq
+
+
+def test_select_shapes_spread_and_seeded():
+    ids = [f"{c}/{c}_{i:05d}" for c in ("chair", "lamp", "car") for i in range(10)]
+    a = evaluate.select_shapes(ids, 7, 0)
+    assert a == evaluate.select_shapes(ids, 7, 0) and len(a) == 7 == len(set(a))
+    assert Counter(s.split("/")[0] for s in a) == {"car": 3, "chair": 2, "lamp": 2}
+    assert evaluate.select_shapes(ids, 0, 0) == ids
+    assert evaluate.select_shapes(ids, 7, 1) != a
+
+
+# ---------------------------------------------------------------------------------------------
+# the independent scorer
+
+
+def _l_shape() -> trimesh.Trimesh:
+    """A mesh without yaw symmetry: a box with a post at one corner."""
+    base = trimesh.creation.box(extents=(1.0, 0.2, 0.5))
+    post = trimesh.creation.box(extents=(0.15, 0.8, 0.15))
+    post.apply_translation((0.42, 0.5, 0.17))
+    return trimesh.util.concatenate([base, post])
+
+
+def test_score_self():
+    m = _l_shape()
+    s = scoring.score(m.vertices, m.faces, m.vertices, m.faces)
+    assert s["iou_pct"] == pytest.approx(100.0)
+    assert s["chamfer_x100"] == pytest.approx(0.0, abs=1e-9)
+    assert s["f1_pct"] == 1.0 and s["f2_pct"] == 1.0
+    assert s["yaw_turns"] == 0 and s["extent_ratio"] == pytest.approx([1, 1, 1])
+
+
+def test_score_shift_and_scale_removed():
+    m = _l_shape()
+    moved = m.vertices * 1.37 + np.array([0.3, -0.2, 0.1])
+    s = scoring.score(moved, m.faces, m.vertices, m.faces)
+    assert s["iou_pct"] == pytest.approx(100.0)
+    assert s["chamfer_x100"] == pytest.approx(0.0, abs=1e-9)
+    assert s["f1_pct"] == 1.0 and s["f2_pct"] == 1.0
+    assert s["extent_ratio"] == pytest.approx([1.37] * 3)  # the size bias is still reported
+    # the paper's metrics (shared frame) do see the change
+    paper = evaluate.paper_scores(moved, m.faces, m.vertices, m.faces, emd=False)
+    assert paper["iou_pct"] < 60
+
+
+@pytest.mark.parametrize("turns", [1, 2, 3])
+def test_score_yaw_turn_found(turns):
+    m = _l_shape()
+    turned = m.vertices @ scoring.yaw_rotation(turns).T
+    s = scoring.score(turned, m.faces, m.vertices, m.faces)
+    assert s["yaw_turns"] == turns
+    assert s["iou_pct"] == pytest.approx(100.0) and s["f1_pct"] == pytest.approx(1.0)
+    assert s["extent_ratio"] == pytest.approx([1, 1, 1])
+    fixed = scoring.score(turned, m.faces, m.vertices, m.faces, yaw=False)
+    assert fixed["iou_pct"] < 90 and fixed["yaw_turns"] == 0
+
+
+def test_score_different_shapes_and_points():
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    sphere = trimesh.creation.icosphere(subdivisions=4)
+    s = scoring.score(sphere.vertices, sphere.faces, box.vertices, box.faces)
+    # sphere of diameter 1 in the unit cube: volume ratio pi / 6
+    assert s["iou_pct"] == pytest.approx(100 * np.pi / 6, abs=2.0)
+    assert 0 < s["f2_pct"] < 1 and s["chamfer_x100"] > 1
+    p = scoring.score_points(box.vertices, box.faces, box.sample(20000, seed=1) * 3.0)
+    assert p["f2_pct"] > 0.99 and p["extent_ratio"] == pytest.approx([1 / 3] * 3, rel=1e-2)
+
+
+def test_occupancy_winding_number_soup():
+    """Winding number: inside of a closed mesh either way round, and of a soup with a small hole."""
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    q = np.array([[0.0, 0.0, 0.0], [0.7, 0.0, 0.0]])
+    assert scoring.occupancy(box.vertices, box.faces, q).tolist() == [True, False]
+    assert scoring.occupancy(box.vertices, box.faces[:, ::-1], q).tolist() == [True, False]
+    assert scoring.occupancy(box.vertices, box.faces[1:], q).tolist() == [True, False]
+
+
+# ---------------------------------------------------------------------------------------------
+# the suite end to end
+
+
+@pytest.fixture(scope="module")
+def tiny_set(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny") / "set"
+    command = [sys.executable, "-m", "models.data", "generate", "--out", str(out), "--per-category", "1"]
+    command += ["--views", "2", "--size", "137", "--regime", "easy", "--seed", "9", "--categories", "chair"]
+    command += ["--no-aux", "--jobs", "1"]
+    subprocess.run(command, check=True, cwd=ROOT, capture_output=True)
+    return out
+
+
+def test_suite_end_to_end(tiny_set, tmp_path):
+    out = tmp_path / "suite"
+    parts = ["synthetic", "calibration"] + (["car"] if SHARED.is_dir() else [])
+    argv = ["--data", str(tiny_set), "--out", str(out), "--resolution", "32", "--parts", *parts]
+    argv += ["--shapes", "4", "--levels", "0", "-0.005", "--car-views", "1", "--no-emd"]
+    assert evaluate_suite.main(argv) == 0
+    result = json.loads((out / "results.json").read_text())
+    synthetic = result["synthetic"]
+    rows = [r for split in synthetic["rows"].values() for r in split]
+    assert len(rows) == 2  # one chair, both of its views ("2": a draw of 2 from 2)
+    assert synthetic["meta"]["view_selection"].startswith("2 views per shape")
+    for r in rows:
+        for label in ("est", "gt"):
+            s = r[label]
+            assert s is None or 0 <= s["indep"]["iou_pct"] <= 100
+        assert r["family"].startswith("chair:") and r["d2d_px"] >= 0
+    split = "heldout" if synthetic["shape_ids"]["heldout"] else "test"
+    assert "thin mean" in synthetic["independent"][split]
+    assert list(result["calibration"]["levels"]) == ["0.0", "-0.005"] or not result["calibration"]["levels"]
+    text = (out / "results.md").read_text()
+    assert "in-family (test) vs held-out families" in text
+    if "car" in parts:
+        car = result["car"]["summary"]
+        assert car["n"] == 1 and car["mask_fraction_gt_min"] > 0.99
+        assert "Car views" in text
+
+
+def test_evaluate_cli_views_all(tiny_set, tmp_path):
+    out = tmp_path / "ev"
+    argv = ["--data", str(tiny_set), "--split", "test", "--split", "heldout", "--views", "all", "--resolution", "32"]
+    argv += ["--cameras", "gt", "--out", str(out), "--no-emd"]
+    assert evaluate.main(argv) == 0
+    result = json.loads((out / "results.json").read_text())
+    assert result["meta"]["view_selection"] == "all views"
+    assert sum(len(v) for v in result["rows"].values()) == 2
+    assert all(r["est"] == "skipped" for v in result["rows"].values() for r in v)
+    assert evaluate.main(["--data", str(tiny_set), "--views", "none", "--out", str(out)]) == 2

@@ -440,7 +440,7 @@ def evaluate_split(
 def run(args) -> dict:
     splits, families, index_source = load_index(args.data)
     names = args.split or ["test"]
-    model = Model(args.model, threads=args.threads)
+    model = Model(args.model, threads=args.threads, spinning=False)  # other processes share the cores
     options = Options(resolution=args.resolution, color=False, level=args.level)
     rows_by_split, ids_by_split = {}, {}
     t0 = time.perf_counter()

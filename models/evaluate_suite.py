@@ -108,7 +108,7 @@ def run_real(args) -> dict:
 
 
 def run_car(args) -> dict:
-    model = Model(args.model, threads=args.threads)
+    model = Model(args.model, threads=args.threads, spinning=False)  # other processes share the cores
     return evaluate_car_views(model, args.shared / CAR_DIR, args.resolution, limit=args.car_views)
 
 

@@ -236,6 +236,66 @@ def _hull_proportions(rng, kind):
     return B, D, bow_k, canoe, fb, full, sheer, tr, vee
 
 
+def _ship_superstructure(rng, assembly: Assembly, beam, fb, hull_col, sup_col):
+    """A cargo ship, liner or warship above the deck: superstructure, funnel, mast, then
+    containers, boats or guns; returns which."""
+    sub = pick(rng, ["cargo", "liner", "warship"])
+    if sub == "warship":
+        grey = jitter(rng, (130, 136, 142), 6)
+        assembly.ops = [(k, m, grey if c == hull_col else c) for k, m, c in assembly.ops]
+        sup_col = grey
+    xs0 = uniform(rng, -0.75, -0.5) if sub == "cargo" else uniform(rng, -0.4, -0.1)
+    ls = uniform(rng, 0.2, 0.35) if sub == "cargo" else uniform(rng, 0.5, 0.9)
+    n = int(rng.integers(2, 5))
+    y = fb
+    for i in range(n):
+        h = uniform(rng, 0.05, 0.09)
+        w = beam(xs0) * (0.85 - 0.08 * i)
+        assembly.add(box((xs0, y + h / 2, 0), (ls, h, w)), sup_col)
+        assembly.add(box((xs0 + 0.004, y + h * 0.6, 0), (ls - 0.02, h * 0.3, w + 0.01)), GLASS)
+        y += h - 0.004
+        top_l = ls
+        ls *= uniform(rng, 0.7, 0.95)
+    fun_col = pick(rng, [(200, 40, 30), (30, 30, 34), (230, 190, 40), sup_col])
+    fh = uniform(rng, 0.12, 0.22)
+    assembly.add(
+        transformed(
+            ellipsoid((0, 0, 0), (1, 1, 1), 16).scale((0.08, fh, 0.05)) ^ box((0, fh / 2, 0), (1, fh, 1)),
+            rot_z(10),
+            (xs0 - 0.02, y - 0.02, 0),
+        ),
+        fun_col,
+    )
+    assembly.add(cyl((xs0 + 0.05, y, 0), (xs0 + 0.05, y + uniform(rng, 0.15, 0.3), 0), 0.012, seg=8), DARK)
+    if sub == "cargo":
+        x = xs0 + 0.25
+        while x < 0.7:
+            nz = int(beam(x) / 0.08)
+            nh = int(rng.integers(1, 4))
+            for iz in range(nz):
+                for ih in range(nh):
+                    zc = -beam(x) / 2 + 0.04 + iz * 0.08 + 0.005
+                    assembly.add(
+                        box((x, fb + 0.008 + 0.04 * ih + 0.021, zc), (0.16, 0.042, 0.075)),
+                        paint_rgb(rng),
+                    )
+            x += 0.18
+    elif sub == "warship":
+        for xt in (0.45, xs0 - 0.35):
+            assembly.add(cyl((xt, fb, 0), (xt, fb + 0.05, 0), 0.07, 0.06, 16), sup_col)
+            sgn = 1 if xt > 0 else -1
+            for sz in (-0.02, 0.02):
+                assembly.add(cyl((xt, fb + 0.03, sz), (xt + sgn * 0.25, fb + 0.04, sz), 0.012, seg=8), DARK)
+        assembly.add(cyl((xs0, y, 0), (xs0, y + 0.35, 0), 0.015, seg=8), DARK)
+        assembly.add(box((xs0, y + 0.28, 0), (0.03, 0.03, 0.2)), DARK)
+    else:
+        assembly.add(
+            cyl((xs0 + top_l * 0.3, y - 0.02, 0), (xs0 + top_l * 0.3, y + 0.2, 0), 0.013, seg=8),
+            DARK,
+        )
+    return sub
+
+
 def build(rng, assembly: Assembly) -> str:
     kind = pick(
         rng,
@@ -309,58 +369,5 @@ def build(rng, assembly: Assembly) -> str:
         _motorboat_cabin(rng, assembly, beam, deck, fb, sup_col)
         return variant
     # ship
-    sub = pick(rng, ["cargo", "liner", "warship"])
-    if sub == "warship":
-        grey = jitter(rng, (130, 136, 142), 6)
-        assembly.ops = [(k, m, grey if c == hull_col else c) for k, m, c in assembly.ops]
-        sup_col = grey
-    xs0 = uniform(rng, -0.75, -0.5) if sub == "cargo" else uniform(rng, -0.4, -0.1)
-    ls = uniform(rng, 0.2, 0.35) if sub == "cargo" else uniform(rng, 0.5, 0.9)
-    n = int(rng.integers(2, 5))
-    y = fb
-    for i in range(n):
-        h = uniform(rng, 0.05, 0.09)
-        w = beam(xs0) * (0.85 - 0.08 * i)
-        assembly.add(box((xs0, y + h / 2, 0), (ls, h, w)), sup_col)
-        assembly.add(box((xs0 + 0.004, y + h * 0.6, 0), (ls - 0.02, h * 0.3, w + 0.01)), GLASS)
-        y += h - 0.004
-        top_l = ls
-        ls *= uniform(rng, 0.7, 0.95)
-    fun_col = pick(rng, [(200, 40, 30), (30, 30, 34), (230, 190, 40), sup_col])
-    fh = uniform(rng, 0.12, 0.22)
-    assembly.add(
-        transformed(
-            ellipsoid((0, 0, 0), (1, 1, 1), 16).scale((0.08, fh, 0.05)) ^ box((0, fh / 2, 0), (1, fh, 1)),
-            rot_z(10),
-            (xs0 - 0.02, y - 0.02, 0),
-        ),
-        fun_col,
-    )
-    assembly.add(cyl((xs0 + 0.05, y, 0), (xs0 + 0.05, y + uniform(rng, 0.15, 0.3), 0), 0.012, seg=8), DARK)
-    if sub == "cargo":
-        x = xs0 + 0.25
-        while x < 0.7:
-            nz = int(beam(x) / 0.08)
-            nh = int(rng.integers(1, 4))
-            for iz in range(nz):
-                for ih in range(nh):
-                    zc = -beam(x) / 2 + 0.04 + iz * 0.08 + 0.005
-                    assembly.add(
-                        box((x, fb + 0.008 + 0.04 * ih + 0.021, zc), (0.16, 0.042, 0.075)),
-                        paint_rgb(rng),
-                    )
-            x += 0.18
-    elif sub == "warship":
-        for xt in (0.45, xs0 - 0.35):
-            assembly.add(cyl((xt, fb, 0), (xt, fb + 0.05, 0), 0.07, 0.06, 16), sup_col)
-            sgn = 1 if xt > 0 else -1
-            for sz in (-0.02, 0.02):
-                assembly.add(cyl((xt, fb + 0.03, sz), (xt + sgn * 0.25, fb + 0.04, sz), 0.012, seg=8), DARK)
-        assembly.add(cyl((xs0, y, 0), (xs0, y + 0.35, 0), 0.015, seg=8), DARK)
-        assembly.add(box((xs0, y + 0.28, 0), (0.03, 0.03, 0.2)), DARK)
-    else:
-        assembly.add(
-            cyl((xs0 + top_l * 0.3, y - 0.02, 0), (xs0 + top_l * 0.3, y + 0.2, 0), 0.013, seg=8),
-            DARK,
-        )
+    sub = _ship_superstructure(rng, assembly, beam, fb, hull_col, sup_col)
     return f"{variant}/{sub}"

@@ -101,7 +101,9 @@ Units
     be divided by it first, or the safety factor multiplied by it; otherwise the margin is ten
     times too small.  (The local bound measures the slope and needs no such care.)
 
-numpy only.
+Index arithmetic on the node and cell grids (linear indices, a cell's corners and children, the
+cells around a node), the grid kernels (upsampling, :func:`local_slope`) and the two-ball
+covering test live in :mod:`disn_cli.octree_cells`.  numpy only.
 """
 
 from __future__ import annotations
@@ -115,6 +117,19 @@ from typing import NamedTuple
 import numpy as np
 
 from disn_cli import conventions
+from disn_cli.octree_cells import (
+    _all8,
+    _any8,
+    _cells_around,
+    _children,
+    _corner_lin,
+    _diagonals_cover,
+    _offsets,
+    _sorted_unique,
+    _two_balls_cover,
+    _upsample,
+    local_slope,
+)
 
 #: ``sdf_fn(points)``: points (N, 3) float32 C-contiguous, object frame -> (N,) float32 SDF.
 SdfFn = Callable[[np.ndarray], np.ndarray]
@@ -274,99 +289,11 @@ class _Evaluator:
         return out
 
 
-_ALL8 = np.uint64(0x0101010101010101)
-
-
-def _words8(flags: np.ndarray) -> np.ndarray:
-    """(n, 8) bool -> (n,) uint64: each row read as one 8-byte word."""
-    if flags.dtype != np.bool_ or flags.ndim != 2 or flags.shape[1] != 8:
-        raise ValueError(f"expected (n, 8) bool, got {flags.shape} {flags.dtype}")
-    return np.ascontiguousarray(flags).view(np.uint64).reshape(-1)
-
-
-def _any8(flags: np.ndarray) -> np.ndarray:
-    """(n, 8) bool -> (n,): any per row (numpy's any over a short axis is several times slower)."""
-    return _words8(flags) != 0
-
-
-def _all8(flags: np.ndarray) -> np.ndarray:
-    """(n, 8) bool -> (n,): all per row."""
-    return _words8(flags) == _ALL8
-
-
-def _sorted_unique(index: np.ndarray, size: int) -> np.ndarray:
-    """Sorted distinct values of ``index`` (ints in [0, size)): np.unique, or a mask of ``size``
-    when the indices are many (a mask pass costs O(size): at 257^3 it wins from ~1/64 of the
-    nodes on, and loses 10x on a few thousand)."""
-    if index.size * 64 < size:
-        return np.unique(index)
-    hit = np.zeros(size, dtype=bool)
-    hit[index] = True
-    return np.flatnonzero(hit)
-
-
 def _check_args(resolution: int, batch_points: int) -> None:
     if int(resolution) < 1:
         raise ValueError(f"resolution must be >= 1 cell, got {resolution}")
     if int(batch_points) < 1:
         raise ValueError(f"batch_points must be >= 1, got {batch_points}")
-
-
-def _upsample(coarse: np.ndarray) -> np.ndarray:
-    """(n, n, n) float32 node grid -> (2n-1,)*3 grid, trilinear at the new nodes.
-
-    Midpoint averaging separably along z, then y, then x is exactly trilinear interpolation at
-    edge midpoints, face centres and cell centres (up to float32 rounding).  Every pass writes
-    straight into the result (each node once), with no intermediate grids.
-    """
-    a = np.asarray(coarse, dtype=np.float32)
-    n = a.shape[0]
-    m = 2 * n - 1
-    out = np.empty((m, m, m), dtype=np.float32)
-    even = out[::2, ::2]  # even x, even y
-    even[:, :, ::2] = a
-    z = even[:, :, 1::2]
-    np.add(a[:, :, :-1], a[:, :, 1:], out=z)
-    z *= 0.5
-    even_x = out[::2]
-    y = even_x[:, 1::2]
-    np.add(even_x[:, :-2:2], even_x[:, 2::2], out=y)
-    y *= 0.5
-    x = out[1::2]
-    np.add(out[:-2:2], out[2::2], out=x)
-    x *= 0.5
-    return out
-
-
-def _offsets(nodes: int, steps: tuple[int, ...], skip_all_even: bool = False) -> np.ndarray:
-    """(K,) int64 linear offsets (a*nodes + b)*nodes + c in a (nodes,)*3 grid, a, b, c in steps."""
-    a, b, c = np.meshgrid(steps, steps, steps, indexing="ij")
-    keep = np.ones(a.shape, dtype=bool)
-    if skip_all_even:
-        keep = ~((a % 2 == 0) & (b % 2 == 0) & (c % 2 == 0))
-    return ((a * nodes + b) * nodes + c)[keep].astype(np.int64)
-
-
-def _corner_lin(cells_lin: np.ndarray, cells: int, scale: int) -> np.ndarray:
-    """Linear cell indices of a (cells,)*3 cell grid -> linear index of their lowest node.
-
-    The node grid has ``cells * scale + 1`` nodes per axis; cell (i, j, k) has its lowest corner at
-    node (scale i, scale j, scale k).
-    """
-    nodes = cells * scale + 1
-    i, rem = np.divmod(cells_lin, cells * cells)
-    j, k = np.divmod(rem, cells)
-    return ((i * scale) * nodes + j * scale) * nodes + k * scale
-
-
-def _children(cells_lin: np.ndarray, cells: int) -> np.ndarray:
-    """Linear indices of cells in a (cells,)*3 grid -> linear indices of their 8 children in the
-    (2 cells,)*3 grid."""
-    fine = 2 * cells
-    i, rem = np.divmod(cells_lin, cells * cells)
-    j, k = np.divmod(rem, cells)
-    first = ((2 * i) * fine + 2 * j) * fine + 2 * k
-    return (first[:, None] + _offsets(fine, (0, 1))[None, :]).reshape(-1)
 
 
 def certification_margin(level_resolution: int, safety_factor: float = DEFAULT_SAFETY_FACTOR) -> float:
@@ -379,65 +306,6 @@ def certification_margin(level_resolution: int, safety_factor: float = DEFAULT_S
     """
     h = 2.0 * conventions.GRID_HALF_EXTENT / level_resolution
     return safety_factor * _TWO_CORNER_RADIUS * h
-
-
-def _max3(a: np.ndarray) -> np.ndarray:
-    """(c, c, c) -> (c, c, c): the maximum over each cell's 3x3x3 neighbourhood (edge-clamped),
-    separably along x, y, z."""
-    out = a.copy()
-    for ax in range(3):
-        src = out.copy()
-        lo = [slice(None)] * 3
-        hi = [slice(None)] * 3
-        lo[ax], hi[ax] = slice(0, -1), slice(1, None)
-        np.maximum(out[tuple(lo)], src[tuple(hi)], out=out[tuple(lo)])
-        np.maximum(out[tuple(hi)], src[tuple(lo)], out=out[tuple(hi)])
-    return out
-
-
-def local_slope(grid: np.ndarray) -> np.ndarray:
-    """Estimated slope of the field around each cell of a (c + 1,)*3 node grid, in sdf units per
-    object unit: (c**3,) float32, cells in linear order.
-
-    Per cell, the gradient from its corners (each axis: the mean of the cell's four edge
-    differences along it, over the edge length h), its norm, then the maximum over the cell's
-    3x3x3 neighbourhood (a kink or medial axis inside one cell averages out; its neighbours
-    still see the slope).  An exact SDF gives about 1 everywhere.
-    """
-    g = np.asarray(grid, dtype=np.float32)
-    c = g.shape[0] - 1
-    h = np.float32(2.0 * conventions.GRID_HALF_EXTENT / c)
-    sq = None  # in place throughout: this runs on the whole grid at every level but the finest
-    for ax in range(3):
-        d = np.moveaxis(np.diff(g, axis=ax), ax, 0)  # (c, c+1, c+1), the axis moved first
-        mean = d[:, :-1, :-1] + d[:, 1:, :-1]
-        mean += d[:, :-1, 1:]
-        mean += d[:, 1:, 1:]
-        mean *= np.float32(0.25)
-        mean = np.moveaxis(mean, 0, ax)
-        mean *= mean
-        if sq is None:
-            sq = mean
-        else:
-            sq += mean
-    np.sqrt(sq, out=sq)
-    return (_max3(sq) / h).reshape(-1)
-
-
-def _cells_around(node_lin: np.ndarray, nodes: int) -> np.ndarray:
-    """Linear node indices of a (nodes,)*3 grid -> the linear indices (in the (nodes-1,)*3 cell
-    grid) of the up to 8 cells having each as a corner, deduplicated."""
-    cells = nodes - 1
-    i, rem = np.divmod(node_lin, nodes * nodes)
-    j, k = np.divmod(rem, nodes)
-    out = []
-    for a in (0, 1):
-        for b in (0, 1):
-            for c in (0, 1):
-                ci, cj, ck = i - a, j - b, k - c
-                ok = (ci >= 0) & (ci < cells) & (cj >= 0) & (cj < cells) & (ck >= 0) & (ck < cells)
-                out.append((ci[ok] * cells + cj[ok]) * cells + ck[ok])
-    return _sorted_unique(np.concatenate(out), cells**3)
 
 
 def _close_surface(
@@ -483,46 +351,6 @@ def _close_surface(
         flipped.append(seeds)
     done = np.concatenate(completed) if completed else np.empty(0, dtype=np.int64)
     return n_evaluated, done, np.concatenate(flipped)
-
-
-def _two_balls_cover(g_a: np.ndarray, g_b: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
-    """Whether a cube of edge h is covered by two balls at opposite corners a and b, of radii
-    |g_a| / L and |g_b| / L (``slope_h`` = L h; arrays broadcast): then a field of slope <= L
-    with those corner values has no zero in the cube.
-
-    A point of the cube outside both balls can be moved, at its distance along the diagonal ab,
-    away from the diagonal until it meets a cube edge, getting farther from both corners; so
-    the cube is covered iff every edge is.  Along each edge one distance grows while the other
-    shrinks, so an edge is uncovered iff the parameter where it leaves ball a comes no later
-    than where it enters ball b.  In units of h, with r = |g| / (L h): the 3 edges from a
-    (uncovered iff r_a <= 1 - sqrt(r_b^2 - 2)+), the 3 from b (the same with a and b swapped)
-    and the 6 skew edges (uncovered iff sqrt(r_a^2 - 1)+ <= 1 - sqrt(r_b^2 - 1)+).  Equal radii
-    need r > sqrt(5)/2, the two-corner rule of the module docstring; unequal ones certify more.
-    """
-    inv = np.float32(1.0) / slope_h
-    ra = np.abs(g_a) * inv
-    rb = np.abs(g_b) * inv
-    ra2, rb2 = ra * ra, rb * rb
-    one = np.float32(1.0)
-
-    def root(x):
-        return np.sqrt(np.maximum(x, np.float32(0.0)))
-
-    # each edge class covered (strict comparisons: a NaN radius covers nothing)
-    skew = root(ra2 - one) > one - root(rb2 - one)
-    from_a = ra > one - root(rb2 - np.float32(2.0))
-    from_b = rb > one - root(ra2 - np.float32(2.0))
-    return skew & from_a & from_b
-
-
-def _diagonals_cover(g: np.ndarray, slope_h: np.ndarray) -> np.ndarray:
-    """(n, 8) corner values (``_offsets(nodes, (0, 1))`` order: corner 4a + 2b + c, so corner
-    7 - i is opposite corner i) and (n,) L h -> (n,): whether the two balls of one of the 4
-    diagonals cover the cell (:func:`_two_balls_cover`)."""
-    covered = np.zeros(len(g), dtype=bool)
-    for i in range(4):
-        covered |= _two_balls_cover(g[:, i], g[:, 7 - i], slope_h)
-    return covered
 
 
 class _Certification(NamedTuple):

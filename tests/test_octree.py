@@ -517,7 +517,7 @@ def test_default_base_keeps_every_part(name, dense_grids):
 
 
 def test_local_slope_of_a_linear_field_is_its_gradient_norm():
-    from disn_cli.octree import local_slope
+    from disn_cli.octree_cells import local_slope
 
     axis = conventions.grid_axis(33)
     x, y, z = np.meshgrid(axis, axis, axis, indexing="ij")

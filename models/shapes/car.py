@@ -54,16 +54,76 @@ def _wheel(assembly: Assembly, c: Vec, r: float, wt: float, side: int, rim_col: 
             )
 
 
-def build(rng, assembly: Assembly) -> str:
-    kind = pick(
-        rng,
-        ["sedan", "hatch", "suv", "pickup", "sports", "van"],
-        [0.28, 0.14, 0.2, 0.12, 0.14, 0.12],
+def _lights_and_trim(rng, assembly: Assembly, bot, paint, top, width, x_ws, y):
+    """Head and tail lights, grille, bumpers and mirrors on the body (profile functions top, bot, width)."""
+    hl = jitter(rng, (240, 238, 215), 8)
+    for sz in (-1, 1):
+        for xe, col, f in ((1.0, hl, 0.72), (-1.0, (200, 25, 25), 0.75)):
+            y = bot(xe) + f * (top(xe) - bot(xe))
+            zc = sz * (width(xe) / 2 - uniform(rng, 0.1, 0.14))
+            assembly.add(
+                softbox(
+                    (xe - np.sign(xe) * 0.012, y, zc),
+                    (0.05, uniform(rng, 0.035, 0.06), uniform(rng, 0.1, 0.16)),
+                    0.012,
+                    8,
+                ),
+                col,
+            )
+    yg = bot(1.0) + 0.45 * (top(1.0) - bot(1.0))
+    assembly.add(
+        rbox((0.99, yg, 0), (0.04, uniform(rng, 0.04, 0.08), width(1.0) * uniform(rng, 0.3, 0.5)), 0.01, "x"),
+        DARK,
     )
-    paint = paint_rgb(rng)
-    rim_col = metal_rgb(rng, [0, 1, 2, 3])
-    W = uniform(rng, 0.74, 0.86)
-    n_exp = uniform(rng, 3.5, 6.0)
+    if rng.random() < 0.6:
+        bc = DARK if rng.random() < 0.5 else shaded(paint, 0.8)
+        for xe in (1.0, -1.0):
+            assembly.add(
+                rbox(
+                    (xe - np.sign(xe) * 0.01, bot(xe) + 0.035, 0),
+                    (0.05, 0.05, width(xe) * 0.92),
+                    0.02,
+                    "y",
+                ),
+                bc,
+            )
+    for sz in (-1, 1):
+        xm = x_ws - 0.03
+        ym = top(xm) + 0.02
+        zm = width(xm) / 2
+        assembly.add(softbox((xm, ym, sz * (zm + 0.01)), (0.05, 0.045, 0.06), 0.01, 8), paint)
+        assembly.add(bar((xm, ym - 0.04, sz * zm * 0.6), (xm, ym, sz * (zm + 0.005)), 0.025, 0.025), DARK)
+
+
+def _cabin(rng, assembly: Assembly, kind, paint, roof, top, width, x_rf, x_rr, x_rw, x_ws):
+    """The greenhouse: hull of the window-line points up to the roof, its glass band, pillars."""
+    pts = []
+    for x, y, hw in (
+        (x_ws, top(x_ws) - 0.04, width(x_ws) / 2 - 0.03),
+        (x_rw, top(x_rw) - 0.04, width(x_rw) / 2 - 0.03),
+    ):
+        pts += [(x, y, hw), (x, y, -hw)]
+    k = uniform(rng, 0.75, 0.88)
+    for x in np.linspace(x_rf, x_rr, 4):
+        arch = 0.015 * np.sin(np.pi * (x - x_rf) / (x_rr - x_rf + 1e-9))
+        hw = width(x) / 2 * k - 0.02
+        pts += [(x, roof + arch, hw), (x, roof + arch, -hw)]
+    cab = hull_pts(pts)
+    assembly.add(cab, paint)
+    yb_lo = top((x_rf + x_rr) / 2) + 0.02
+    cen = np.mean(np.asarray(pts), axis=0)
+    cab_s = transformed(cab.translate(tuple(-cen)).scale(1.012), None, cen)
+    band = box_span((-1.2, yb_lo, -1), (1.2, roof - 0.025, 1))
+    glass = cab_s ^ band
+    if kind != "pickup":
+        xp = (x_rf + x_rr) / 2 + uniform(rng, -0.05, 0.05)
+        glass = glass - box((xp, roof, 0), (uniform(rng, 0.04, 0.07), 1.0, 2.0))
+    assembly.add(glass, GLASS)
+    return k, y
+
+
+def _profile(rng, kind, W):
+    """Side-profile control points (x, y) of a kind of car, its width, roof height, window and axle stations."""
     if kind == "sedan":
         g, yh, roof = uniform(rng, 0.08, 0.11), uniform(rng, 0.36, 0.42), uniform(rng, 0.6, 0.67)
         yt = yh + uniform(rng, 0.05, 0.1)
@@ -122,6 +182,20 @@ def build(rng, assembly: Assembly) -> str:
             (0.85, yh),
             (1.0, yh - 0.08),
         ]
+    return W, ctrl, g, roof, rw, x_rf, x_rr, x_rw, x_ws, yt
+
+
+def build(rng, assembly: Assembly) -> str:
+    kind = pick(
+        rng,
+        ["sedan", "hatch", "suv", "pickup", "sports", "van"],
+        [0.28, 0.14, 0.2, 0.12, 0.14, 0.12],
+    )
+    paint = paint_rgb(rng)
+    rim_col = metal_rgb(rng, [0, 1, 2, 3])
+    W = uniform(rng, 0.74, 0.86)
+    n_exp = uniform(rng, 3.5, 6.0)
+    W, ctrl, g, roof, rw, x_rf, x_rr, x_rw, x_ws, yt = _profile(rng, kind, W)
     cx, cy = np.array([c[0] for c in ctrl]), np.array([c[1] for c in ctrl])
 
     def top(x):
@@ -138,28 +212,7 @@ def build(rng, assembly: Assembly) -> str:
     rings = [_superellipse_ring(x, 0.0, (top(x) + bot(x)) / 2, width(x) / 2, (top(x) - bot(x)) / 2, n_exp) for x in xs]
     assembly.add(loft(rings), paint)
     # greenhouse
-    pts = []
-    for x, y, hw in (
-        (x_ws, top(x_ws) - 0.04, width(x_ws) / 2 - 0.03),
-        (x_rw, top(x_rw) - 0.04, width(x_rw) / 2 - 0.03),
-    ):
-        pts += [(x, y, hw), (x, y, -hw)]
-    k = uniform(rng, 0.75, 0.88)
-    for x in np.linspace(x_rf, x_rr, 4):
-        arch = 0.015 * np.sin(np.pi * (x - x_rf) / (x_rr - x_rf + 1e-9))
-        hw = width(x) / 2 * k - 0.02
-        pts += [(x, roof + arch, hw), (x, roof + arch, -hw)]
-    cab = hull_pts(pts)
-    assembly.add(cab, paint)
-    yb_lo = top((x_rf + x_rr) / 2) + 0.02
-    cen = np.mean(np.asarray(pts), axis=0)
-    cab_s = transformed(cab.translate(tuple(-cen)).scale(1.012), None, cen)
-    band = box_span((-1.2, yb_lo, -1), (1.2, roof - 0.025, 1))
-    glass = cab_s ^ band
-    if kind != "pickup":
-        xp = (x_rf + x_rr) / 2 + uniform(rng, -0.05, 0.05)
-        glass = glass - box((xp, roof, 0), (uniform(rng, 0.04, 0.07), 1.0, 2.0))
-    assembly.add(glass, GLASS)
+    k, y = _cabin(rng, assembly, kind, paint, roof, top, width, x_rf, x_rr, x_rw, x_ws)
     # wheels, arches, axles
     wt = uniform(rng, 0.1, 0.15)
     xa = (1 - uniform(rng, 0.3, 0.4), -(1 - uniform(rng, 0.3, 0.4)))
@@ -180,43 +233,7 @@ def build(rng, assembly: Assembly) -> str:
         for sz in (-1, 1):
             _wheel(assembly, (x, rw, sz * (W / 2 - wt / 2 + 0.01)), rw, wt, sz, rim_col, rng)
     # lights, grille, bumpers, mirrors
-    hl = jitter(rng, (240, 238, 215), 8)
-    for sz in (-1, 1):
-        for xe, col, f in ((1.0, hl, 0.72), (-1.0, (200, 25, 25), 0.75)):
-            y = bot(xe) + f * (top(xe) - bot(xe))
-            zc = sz * (width(xe) / 2 - uniform(rng, 0.1, 0.14))
-            assembly.add(
-                softbox(
-                    (xe - np.sign(xe) * 0.012, y, zc),
-                    (0.05, uniform(rng, 0.035, 0.06), uniform(rng, 0.1, 0.16)),
-                    0.012,
-                    8,
-                ),
-                col,
-            )
-    yg = bot(1.0) + 0.45 * (top(1.0) - bot(1.0))
-    assembly.add(
-        rbox((0.99, yg, 0), (0.04, uniform(rng, 0.04, 0.08), width(1.0) * uniform(rng, 0.3, 0.5)), 0.01, "x"),
-        DARK,
-    )
-    if rng.random() < 0.6:
-        bc = DARK if rng.random() < 0.5 else shaded(paint, 0.8)
-        for xe in (1.0, -1.0):
-            assembly.add(
-                rbox(
-                    (xe - np.sign(xe) * 0.01, bot(xe) + 0.035, 0),
-                    (0.05, 0.05, width(xe) * 0.92),
-                    0.02,
-                    "y",
-                ),
-                bc,
-            )
-    for sz in (-1, 1):
-        xm = x_ws - 0.03
-        ym = top(xm) + 0.02
-        zm = width(xm) / 2
-        assembly.add(softbox((xm, ym, sz * (zm + 0.01)), (0.05, 0.045, 0.06), 0.01, 8), paint)
-        assembly.add(bar((xm, ym - 0.04, sz * zm * 0.6), (xm, ym, sz * (zm + 0.005)), 0.025, 0.025), DARK)
+    _lights_and_trim(rng, assembly, bot, paint, top, width, x_ws, y)
     variant = kind
     if kind == "sports" and rng.random() < 0.5:
         ys = top(-0.9) + uniform(rng, 0.06, 0.12)

@@ -45,6 +45,69 @@ def _add_shade(rng, assembly: Assembly, c: Vec, kind: str, rb, rt, h, t, col, sp
         assembly.add(sphere((c[0], yspk - 0.08, c[2]), 0.045, 14), (250, 248, 235))
 
 
+def _arc_lamp(rng, assembly: Assembly, metal, shade_col, t):
+    """Arc floor lamp: a weighted base, a curved tube and a hanging shade; returns the variant."""
+    bcol = metal_rgb(rng, [1, 2, 4]) if rng.random() < 0.5 else jitter(rng, (235, 235, 230), 10)
+    bs = uniform(rng, 0.25, 0.4)
+    bx = -uniform(rng, 0.5, 0.8)
+    if rng.random() < 0.5:
+        assembly.add(box((bx, 0.06, 0), (bs, 0.12, bs * 0.7)), bcol)
+    else:
+        assembly.add(cyl((bx, 0, 0), (bx, 0.08, 0), bs * 0.6, seg=32), bcol)
+    top = uniform(rng, 1.6, 2.0)
+    reach = uniform(rng, 1.1, 1.5)
+    pts = []
+    for tt in np.linspace(0, 1, 14):
+        ang = np.pi / 2 * tt * 1.15
+        y = 0.05 + (top - 0.05) * np.sin(ang) / np.sin(np.pi / 2 * 1.15)
+        pts.append((bx + reach * (1 - np.cos(ang)) * 0.9, y, 0.0))
+    pts = [np.array(p) for p in pts]
+    assembly.add(tube(pts, uniform(rng, 0.014, 0.02), 10), metal)
+    end = pts[-1]
+    hr = uniform(rng, 0.18, 0.3)
+    _add_shade(rng, assembly, end - (0, hr * 0.75 + 0.02, 0), "dome", hr, hr, hr * 0.75, t, shade_col, metal)
+    assembly.add(cyl(end - (0, 0.05, 0), end + (0, 0.01, 0), 0.025, seg=12), metal)
+
+
+def _desk_lamp(rng, assembly: Assembly, metal, shade_col, t):
+    """Desk lamp: a base, two jointed arms and a shade at the end; returns the variant."""
+    bcol = metal if rng.random() < 0.6 else plastic_rgb(rng)
+    br, bh = uniform(rng, 0.18, 0.28), uniform(rng, 0.03, 0.06)
+    if rng.random() < 0.6:
+        assembly.add(revolve([(0, 0), (br, 0), (br * 0.95, bh), (0, bh)], "y", (-0.3, 0, 0), 36), bcol)
+    else:
+        assembly.add(rbox((-0.3, bh / 2, 0), (br * 1.8, bh, br * 1.6), 0.04), bcol)
+    p0 = np.array([-0.3, bh, 0.0])
+    a1, l1 = np.radians(uniform(rng, -25, 20)), uniform(rng, 0.5, 0.8)
+    p1 = p0 + l1 * np.array([np.sin(a1), np.cos(a1), 0.0])
+    a2, l2 = np.radians(uniform(rng, 50, 100)), uniform(rng, 0.45, 0.75)
+    p2 = p1 + l2 * np.array([np.sin(a2), np.cos(a2), 0.0])
+    ar = uniform(rng, 0.012, 0.02)
+    twin = rng.random() < 0.5
+    for a, b in ((p0, p1), (p1, p2)):
+        if twin:
+            for sz in (-1, 1):
+                assembly.add(cyl(a + (0, 0, sz * 0.025), b + (0, 0, sz * 0.025), ar * 0.8, seg=10), metal)
+        else:
+            assembly.add(cyl(a, b, ar, seg=10), metal)
+    for p in (p0 + (0, 0.02, 0), p1):
+        assembly.add(cyl_axis(p, "z", 0.09 if twin else 0.06, 0.03, seg=16), bcol)
+    assembly.add(cyl_axis(p2, "z", 0.09 if twin else 0.06, 0.025, seg=16), bcol)
+    hk = pick(rng, ["cone", "dome"])
+    hr = uniform(rng, 0.12, 0.2)
+    hh = uniform(rng, 0.15, 0.25)
+    tilt = uniform(rng, 10, 50)
+    prof = _shade_shell(hk, hr, hr * 0.35, hh, t)
+    head = revolve(prof, "y", (0, 0, 0), 32)
+    if hk == "cone":
+        head = head + cyl((0, hh - 0.01, 0), (0, hh + 0.04, 0), hr * 0.35, seg=20)
+    head = head.translate((0, -hh + 0.012, 0))
+    assembly.add(transformed(head, rot_z(tilt), p2), shade_col)
+    assembly.add(transformed(sphere((0, -hh * 0.45, 0), 0.04, 12), rot_z(tilt), p2), (250, 248, 235))
+    assembly.add(transformed(cyl((0, -hh * 0.45, 0), (0, 0.0, 0), 0.02, seg=10), rot_z(tilt), p2), metal)
+    return hk
+
+
 def build(rng, assembly: Assembly) -> str:
     kind = pick(rng, ["table", "floor", "desk", "arc", "pendant"], [0.34, 0.2, 0.22, 0.12, 0.12])
     metal = metal_rgb(rng)
@@ -124,62 +187,10 @@ def build(rng, assembly: Assembly) -> str:
             assembly.add(cyl((0, ysh + hs - t - 0.04, 0), (0, ysh + hs - t * 0.5, 0), 0.03, seg=12), metal)
         return f"{kind}/{btype}/{sk}"
     if kind == "desk":
-        bcol = metal if rng.random() < 0.6 else plastic_rgb(rng)
-        br, bh = uniform(rng, 0.18, 0.28), uniform(rng, 0.03, 0.06)
-        if rng.random() < 0.6:
-            assembly.add(revolve([(0, 0), (br, 0), (br * 0.95, bh), (0, bh)], "y", (-0.3, 0, 0), 36), bcol)
-        else:
-            assembly.add(rbox((-0.3, bh / 2, 0), (br * 1.8, bh, br * 1.6), 0.04), bcol)
-        p0 = np.array([-0.3, bh, 0.0])
-        a1, l1 = np.radians(uniform(rng, -25, 20)), uniform(rng, 0.5, 0.8)
-        p1 = p0 + l1 * np.array([np.sin(a1), np.cos(a1), 0.0])
-        a2, l2 = np.radians(uniform(rng, 50, 100)), uniform(rng, 0.45, 0.75)
-        p2 = p1 + l2 * np.array([np.sin(a2), np.cos(a2), 0.0])
-        ar = uniform(rng, 0.012, 0.02)
-        twin = rng.random() < 0.5
-        for a, b in ((p0, p1), (p1, p2)):
-            if twin:
-                for sz in (-1, 1):
-                    assembly.add(cyl(a + (0, 0, sz * 0.025), b + (0, 0, sz * 0.025), ar * 0.8, seg=10), metal)
-            else:
-                assembly.add(cyl(a, b, ar, seg=10), metal)
-        for p in (p0 + (0, 0.02, 0), p1):
-            assembly.add(cyl_axis(p, "z", 0.09 if twin else 0.06, 0.03, seg=16), bcol)
-        assembly.add(cyl_axis(p2, "z", 0.09 if twin else 0.06, 0.025, seg=16), bcol)
-        hk = pick(rng, ["cone", "dome"])
-        hr = uniform(rng, 0.12, 0.2)
-        hh = uniform(rng, 0.15, 0.25)
-        tilt = uniform(rng, 10, 50)
-        prof = _shade_shell(hk, hr, hr * 0.35, hh, t)
-        head = revolve(prof, "y", (0, 0, 0), 32)
-        if hk == "cone":
-            head = head + cyl((0, hh - 0.01, 0), (0, hh + 0.04, 0), hr * 0.35, seg=20)
-        head = head.translate((0, -hh + 0.012, 0))
-        assembly.add(transformed(head, rot_z(tilt), p2), shade_col)
-        assembly.add(transformed(sphere((0, -hh * 0.45, 0), 0.04, 12), rot_z(tilt), p2), (250, 248, 235))
-        assembly.add(transformed(cyl((0, -hh * 0.45, 0), (0, 0.0, 0), 0.02, seg=10), rot_z(tilt), p2), metal)
+        hk = _desk_lamp(rng, assembly, metal, shade_col, t)
         return f"desk/{hk}"
     if kind == "arc":
-        bcol = metal_rgb(rng, [1, 2, 4]) if rng.random() < 0.5 else jitter(rng, (235, 235, 230), 10)
-        bs = uniform(rng, 0.25, 0.4)
-        bx = -uniform(rng, 0.5, 0.8)
-        if rng.random() < 0.5:
-            assembly.add(box((bx, 0.06, 0), (bs, 0.12, bs * 0.7)), bcol)
-        else:
-            assembly.add(cyl((bx, 0, 0), (bx, 0.08, 0), bs * 0.6, seg=32), bcol)
-        top = uniform(rng, 1.6, 2.0)
-        reach = uniform(rng, 1.1, 1.5)
-        pts = []
-        for tt in np.linspace(0, 1, 14):
-            ang = np.pi / 2 * tt * 1.15
-            y = 0.05 + (top - 0.05) * np.sin(ang) / np.sin(np.pi / 2 * 1.15)
-            pts.append((bx + reach * (1 - np.cos(ang)) * 0.9, y, 0.0))
-        pts = [np.array(p) for p in pts]
-        assembly.add(tube(pts, uniform(rng, 0.014, 0.02), 10), metal)
-        end = pts[-1]
-        hr = uniform(rng, 0.18, 0.3)
-        _add_shade(rng, assembly, end - (0, hr * 0.75 + 0.02, 0), "dome", hr, hr, hr * 0.75, t, shade_col, metal)
-        assembly.add(cyl(end - (0, 0.05, 0), end + (0, 0.01, 0), 0.025, seg=12), metal)
+        _arc_lamp(rng, assembly, metal, shade_col, t)
         return "arc"
     # pendant
     ct = 2.0

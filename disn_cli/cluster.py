@@ -535,7 +535,10 @@ class ResultsTable:
             self._journal = open(self._path(RESULTS_JSONL), "a", encoding="utf-8")  # noqa: SIM115
 
     def record(self, row: dict) -> None:
+        kept = self.previous.get(row["input"]) is row  # already in the file
         self.rows[row["input"]] = row
+        if kept:
+            return
         if self._journal is not None:
             self._journal.write(json.dumps(row) + "\n")
             self._journal.flush()
@@ -1014,10 +1017,12 @@ def batch(
     progress = _Progress(len(jobs), quiet)
     counts = {"done": 0, "failed": 0, "skipped": 0}
 
-    def take(job: BatchJob, row: dict) -> None:
+    def take(job: BatchJob, row: dict, kept: dict | None = None) -> None:
+        """A final row: counted, into the table (``kept``: the previous run's row of a skipped
+        input, which stays there), printed with --json."""
         counts[row["status"]] += 1
         setattr(progress, row["status"], counts[row["status"]])
-        table.record(row)
+        table.record(kept or row)
         if row["status"] == "failed":
             progress.error(row["error"])
         if as_json:
@@ -1032,7 +1037,7 @@ def batch(
         elif skip_existing:
             before = table.previous.get(job.name)
             keep = before is not None and before.get("status") == "done" and before.get("output") == job.output
-            take(job, before if keep else {"input": job.name, "output": job.output, "status": "skipped"})
+            take(job, {"input": job.name, "output": job.output, "status": "skipped"}, before if keep else None)
         elif force:
             todo.append(job)
         else:

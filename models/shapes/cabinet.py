@@ -36,47 +36,38 @@ def _handle(rng, assembly: Assembly, kind: str, c: Vec, length: float, axis: str
         )
 
 
-def build(rng, assembly: Assembly) -> str:
-    W = uniform(rng, 0.6, 1.6)
-    D = uniform(rng, 0.35, 0.65)
-    H = uniform(rng, 0.5, 2.0)
-    style = pick(rng, ["doors", "drawers", "mixed", "shelves", "glass"], [0.3, 0.22, 0.22, 0.14, 0.12])
-    base = pick(rng, ["legs", "plinth", "none"], [0.35, 0.4, 0.25])
-    body_col = wood_rgb(rng) if rng.random() < 0.65 else plastic_rgb(rng)
-    groove = shaded(body_col, 0.5)
-    hcol = metal_rgb(rng, [0, 1, 2, 4])
-    hkind = pick(rng, ["knob", "bar", "pull"])
-    yb = {"legs": uniform(rng, 0.06, 0.18), "plinth": uniform(rng, 0.05, 0.1), "none": 0.0}[base]
-    top_over = uniform(rng, 0.01, 0.03) if rng.random() < 0.5 else 0.0
-    tt = uniform(rng, 0.02, 0.04) if top_over else 0.0
-    Hc = H - yb - tt
-    xf = D / 2
-    assembly.add(box((0, yb + Hc / 2, 0), (D, Hc, W)), body_col)
-    if tt:
-        assembly.add(
-            box((top_over / 2, H - tt / 2 - 0.003, 0), (D + top_over, tt + 0.006, W + 2 * top_over)),
-            body_col,
-        )
-    if base == "legs":
-        lt = uniform(rng, 0.03, 0.06)
-        lc = hcol if rng.random() < 0.5 else shaded(body_col, 0.8)
-        for sx in (-1, 1):
-            for sz in (-1, 1):
-                p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
-                assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), lc)
-    elif base == "plinth":
-        assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
-    g = uniform(rng, 0.012, 0.02)  # groove width
-    m = uniform(rng, 0.015, 0.04)  # margin to the carcass edge
-    y_lo, y_hi = yb + m, yb + Hc - m
-    z_lo, z_hi = -W / 2 + m, W / 2 - m
+def _front_details(rng, assembly: Assembly, Hc, fronts, groove_rect, hcol, hkind, style, xf, yb):
+    """Grooves, handles and glass of each front (door, drawer, glass door), hinged sides alternating."""
+    for y0, y1, z0, z1, kind in fronts:
+        groove_rect(y0, y1, z0, z1)
+        if style == "glass" and kind == "door":
+            fw = uniform(rng, 0.05, 0.09)
+            assembly.cut(
+                box_span((xf - 0.012, y0 + fw, z0 + fw), (xf + 0.01, y1 - fw, z1 - fw)),
+                (165, 190, 200),
+            )
+        if kind == "drawer":
+            _handle(
+                rng,
+                assembly,
+                hkind,
+                (xf, (y0 + y1) / 2, (z0 + z1) / 2),
+                min(0.2, (z1 - z0) * 0.4),
+                "z",
+                hcol,
+            )
+    doors = [f for f in fronts if f[4] == "door"]
+    for k, (y0, y1, z0, z1, _) in enumerate(doors):
+        if len(doors) == 1:
+            zh = z1 - 0.06
+        else:
+            zh = (z1 - 0.05) if (k % 2 == 0) else (z0 + 0.05)
+        yh = y1 - 0.12 if (y1 < yb + Hc * 0.6 and y1 - y0 > 0.4) else (y0 + y1) / 2
+        _handle(rng, assembly, hkind, (xf, yh, zh), min(0.25, (y1 - y0) * 0.3), "y", hcol)
 
-    def groove_rect(y0, y1, z0, z1):
-        outer = CrossSection.square((z1 - z0 + g, y1 - y0 + g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
-        inner = CrossSection.square((z1 - z0 - g, y1 - y0 - g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
-        assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
 
-    fronts: list[tuple[float, float, float, float, str]] = []  # y0, y1, z0, z1, 'door'|'drawer'
+def _layout_fronts(rng, W, fronts, style, y_hi, y_lo, z_hi, z_lo):
+    """Fronts of a style as (y0, y1, z0, z1, kind) rectangles on the +X face."""
     if style in ("doors", "glass"):
         nd = 1 if W < 0.7 else int(rng.integers(2, 4 if W > 1.1 else 3))
         for i in range(nd):
@@ -127,6 +118,50 @@ def build(rng, assembly: Assembly) -> str:
                     "door",
                 )
             )
+
+
+def build(rng, assembly: Assembly) -> str:
+    W = uniform(rng, 0.6, 1.6)
+    D = uniform(rng, 0.35, 0.65)
+    H = uniform(rng, 0.5, 2.0)
+    style = pick(rng, ["doors", "drawers", "mixed", "shelves", "glass"], [0.3, 0.22, 0.22, 0.14, 0.12])
+    base = pick(rng, ["legs", "plinth", "none"], [0.35, 0.4, 0.25])
+    body_col = wood_rgb(rng) if rng.random() < 0.65 else plastic_rgb(rng)
+    groove = shaded(body_col, 0.5)
+    hcol = metal_rgb(rng, [0, 1, 2, 4])
+    hkind = pick(rng, ["knob", "bar", "pull"])
+    yb = {"legs": uniform(rng, 0.06, 0.18), "plinth": uniform(rng, 0.05, 0.1), "none": 0.0}[base]
+    top_over = uniform(rng, 0.01, 0.03) if rng.random() < 0.5 else 0.0
+    tt = uniform(rng, 0.02, 0.04) if top_over else 0.0
+    Hc = H - yb - tt
+    xf = D / 2
+    assembly.add(box((0, yb + Hc / 2, 0), (D, Hc, W)), body_col)
+    if tt:
+        assembly.add(
+            box((top_over / 2, H - tt / 2 - 0.003, 0), (D + top_over, tt + 0.006, W + 2 * top_over)),
+            body_col,
+        )
+    if base == "legs":
+        lt = uniform(rng, 0.03, 0.06)
+        lc = hcol if rng.random() < 0.5 else shaded(body_col, 0.8)
+        for sx in (-1, 1):
+            for sz in (-1, 1):
+                p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
+                assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), lc)
+    elif base == "plinth":
+        assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
+    g = uniform(rng, 0.012, 0.02)  # groove width
+    m = uniform(rng, 0.015, 0.04)  # margin to the carcass edge
+    y_lo, y_hi = yb + m, yb + Hc - m
+    z_lo, z_hi = -W / 2 + m, W / 2 - m
+
+    def groove_rect(y0, y1, z0, z1):
+        outer = CrossSection.square((z1 - z0 + g, y1 - y0 + g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
+        inner = CrossSection.square((z1 - z0 - g, y1 - y0 - g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
+        assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
+
+    fronts: list[tuple[float, float, float, float, str]] = []  # y0, y1, z0, z1, 'door'|'drawer'
+    _layout_fronts(rng, W, fronts, style, y_hi, y_lo, z_hi, z_lo)
     if style == "shelves":
         wt = uniform(rng, 0.02, 0.04)
         assembly.cut(
@@ -140,30 +175,5 @@ def build(rng, assembly: Assembly) -> str:
         if W > 1.0 and rng.random() < 0.5:
             assembly.add(box((0.0, yb + Hc / 2, 0), (D - 0.01, Hc - 0.01, wt)), body_col)
         return f"shelves/{base}"
-    for y0, y1, z0, z1, kind in fronts:
-        groove_rect(y0, y1, z0, z1)
-        if style == "glass" and kind == "door":
-            fw = uniform(rng, 0.05, 0.09)
-            assembly.cut(
-                box_span((xf - 0.012, y0 + fw, z0 + fw), (xf + 0.01, y1 - fw, z1 - fw)),
-                (165, 190, 200),
-            )
-        if kind == "drawer":
-            _handle(
-                rng,
-                assembly,
-                hkind,
-                (xf, (y0 + y1) / 2, (z0 + z1) / 2),
-                min(0.2, (z1 - z0) * 0.4),
-                "z",
-                hcol,
-            )
-    doors = [f for f in fronts if f[4] == "door"]
-    for k, (y0, y1, z0, z1, _) in enumerate(doors):
-        if len(doors) == 1:
-            zh = z1 - 0.06
-        else:
-            zh = (z1 - 0.05) if (k % 2 == 0) else (z0 + 0.05)
-        yh = y1 - 0.12 if (y1 < yb + Hc * 0.6 and y1 - y0 > 0.4) else (y0 + y1) / 2
-        _handle(rng, assembly, hkind, (xf, yh, zh), min(0.25, (y1 - y0) * 0.3), "y", hcol)
+    _front_details(rng, assembly, Hc, fronts, groove_rect, hcol, hkind, style, xf, yb)
     return f"{style}/{base}"

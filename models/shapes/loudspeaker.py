@@ -11,6 +11,48 @@ from models.shapes.materials import DARK, RUBBER, fabric_rgb, jitter, metal_rgb,
 from models.shapes.primitives import box, cyl, rbox, revolve, sphere, torus
 
 
+def _drivers(rng, assembly: Assembly, Hh, Wd, cone_col, drv, kind, ring_col, rt, rw, xf, y0):
+    """Driver layout of a kind (woofers, mids, tweeters, ports) on the +X baffle, each with cone and surround."""
+    if kind == "tower":
+        yt = y0 + Hh - 0.15
+        drv.append((yt, 0.0, rt, "tweeter"))
+        nw = int(rng.integers(2, 4))
+        for i in range(nw):
+            drv.append((yt - rt - rw - 0.05 - i * (2 * rw + 0.05), 0.0, rw, "woofer"))
+    elif kind == "bookshelf":
+        drv.append((y0 + Hh - 0.07 - rt, 0.0, rt, "tweeter"))
+        drv.append((y0 + Hh * 0.4, 0.0, min(rw * 1.15, Hh * 0.3), "woofer"))
+    elif kind == "sub":
+        drv.append((y0 + Hh / 2, 0.0, min(Wd, Hh) * uniform(rng, 0.32, 0.42), "woofer"))
+    else:
+        rr = min(Hh * 0.35, 0.18)
+        drv += [
+            (y0 + Hh / 2, -Wd * 0.28, rr, "woofer"),
+            (y0 + Hh / 2, Wd * 0.28, rr, "woofer"),
+            (y0 + Hh / 2, 0.0, rt, "tweeter"),
+        ]
+    for y, z, rd, dk in drv:
+        dep = uniform(rng, 0.02, 0.04) if dk == "woofer" else 0.015
+        assembly.cut(cyl((xf - dep, y, z), (xf + 0.05, y, z), rd + 0.02, seg=40), ring_col)
+        if dk == "woofer":
+            prof = [
+                (0.0, -dep - 0.05),
+                (rd, -dep - 0.05),
+                (rd, -0.006),
+                (rd * 0.85, -0.012),
+                (rd * 0.3, -dep - 0.005),
+                (0.0, -dep - 0.005),
+            ]
+            assembly.add(revolve(prof, "x", (xf, y, z), 40), cone_col)
+            assembly.add(torus((xf - 0.012, y, z), rd * 0.9, 0.015, "x", 40, 8), RUBBER)
+            assembly.add(sphere((xf - dep, y, z), rd * 0.3, 16) ^ box((xf, y, z), (2 * dep, 1, 1)), cone_col)
+        else:
+            assembly.add(
+                sphere((xf - dep - 0.01, y, z), rd * 0.75, 16) ^ box((xf, y, z), (2 * dep + 0.02, 1, 1)),
+                shaded(cone_col, 1.2),
+            )
+
+
 def build(rng, assembly: Assembly) -> str:
     kind = pick(rng, ["tower", "bookshelf", "sub", "center", "column"], [0.3, 0.3, 0.14, 0.12, 0.14])
     cab_col = pick(
@@ -85,44 +127,7 @@ def build(rng, assembly: Assembly) -> str:
     drv: list[tuple[float, float, float, str]] = []
     rw = min(Wd * uniform(rng, 0.3, 0.4), 0.4)
     rt = uniform(rng, 0.05, 0.08)
-    if kind == "tower":
-        yt = y0 + Hh - 0.15
-        drv.append((yt, 0.0, rt, "tweeter"))
-        nw = int(rng.integers(2, 4))
-        for i in range(nw):
-            drv.append((yt - rt - rw - 0.05 - i * (2 * rw + 0.05), 0.0, rw, "woofer"))
-    elif kind == "bookshelf":
-        drv.append((y0 + Hh - 0.07 - rt, 0.0, rt, "tweeter"))
-        drv.append((y0 + Hh * 0.4, 0.0, min(rw * 1.15, Hh * 0.3), "woofer"))
-    elif kind == "sub":
-        drv.append((y0 + Hh / 2, 0.0, min(Wd, Hh) * uniform(rng, 0.32, 0.42), "woofer"))
-    else:
-        rr = min(Hh * 0.35, 0.18)
-        drv += [
-            (y0 + Hh / 2, -Wd * 0.28, rr, "woofer"),
-            (y0 + Hh / 2, Wd * 0.28, rr, "woofer"),
-            (y0 + Hh / 2, 0.0, rt, "tweeter"),
-        ]
-    for y, z, rd, dk in drv:
-        dep = uniform(rng, 0.02, 0.04) if dk == "woofer" else 0.015
-        assembly.cut(cyl((xf - dep, y, z), (xf + 0.05, y, z), rd + 0.02, seg=40), ring_col)
-        if dk == "woofer":
-            prof = [
-                (0.0, -dep - 0.05),
-                (rd, -dep - 0.05),
-                (rd, -0.006),
-                (rd * 0.85, -0.012),
-                (rd * 0.3, -dep - 0.005),
-                (0.0, -dep - 0.005),
-            ]
-            assembly.add(revolve(prof, "x", (xf, y, z), 40), cone_col)
-            assembly.add(torus((xf - 0.012, y, z), rd * 0.9, 0.015, "x", 40, 8), RUBBER)
-            assembly.add(sphere((xf - dep, y, z), rd * 0.3, 16) ^ box((xf, y, z), (2 * dep, 1, 1)), cone_col)
-        else:
-            assembly.add(
-                sphere((xf - dep - 0.01, y, z), rd * 0.75, 16) ^ box((xf, y, z), (2 * dep + 0.02, 1, 1)),
-                shaded(cone_col, 1.2),
-            )
+    _drivers(rng, assembly, Hh, Wd, cone_col, drv, kind, ring_col, rt, rw, xf, y0)
     if rng.random() < 0.5:  # bass reflex port
         pr = uniform(rng, 0.03, 0.05)
         yp = y0 + uniform(rng, 0.1, 0.2) if kind != "center" else y0 + Hh / 2

@@ -24,6 +24,116 @@ def _turned_profile(rng, r: float, h: float, n_beads: int) -> list[tuple[float, 
     return pts
 
 
+def _panel_base(rng, assembly: Assembly, Dx, Lz, leg_col, top_col, yt):
+    """Two panel ends (desk style) with a modesty panel or a stretcher; returns the variant."""
+    pt = uniform(rng, 0.03, 0.06)
+    col = top_col if rng.random() < 0.6 else leg_col
+    for sz in (-1, 1):
+        assembly.add(box((0, yt / 2, sz * (Lz / 2 - pt / 2 - 0.01)), (Dx * 0.95, yt + 0.01, pt)), col)
+    if rng.random() < 0.7:
+        assembly.add(box((-Dx / 2 + 0.06, yt * 0.6, 0), (0.02, yt * 0.5, Lz - 0.04)), col)
+    if rng.random() < 0.5:  # drawer unit on one side
+        uw = uniform(rng, 0.35, 0.5)
+        zc = Lz / 2 - pt - uw / 2
+        uh = yt * uniform(rng, 0.3, 1.0)
+        assembly.add(box((0, yt - uh / 2, zc), (Dx * 0.9, uh, uw)), col)
+        n = int(rng.integers(1, 4))
+        for i in range(n):
+            y = yt - (i + 1) * uh / n
+            assembly.cut(box((Dx * 0.45, y, zc), (0.02, 0.012, uw - 0.04)), shaded(col, 0.55))
+            assembly.add(
+                cyl(
+                    (Dx * 0.45, y + uh / n / 2, zc - 0.06),
+                    (Dx * 0.45, y + uh / n / 2, zc + 0.06),
+                    0.012,
+                    seg=10,
+                ),
+                metal_rgb(rng, [0, 1, 2]),
+            )
+    variant = "panel"
+    return variant
+
+
+def _trestle_base(rng, assembly: Assembly, Dx, Lz, leg_col, yt):
+    """Two trestles (foot, post, top bearer) joined by a long stretcher; returns the variant."""
+    zp = Lz / 2 - uniform(rng, 0.12, 0.3)
+    pw, pd = uniform(rng, 0.04, 0.08), uniform(rng, 0.06, 0.16)
+    fl = Dx * uniform(rng, 0.7, 0.95)
+    fh = uniform(rng, 0.04, 0.07)
+    for sz in (-1, 1):
+        z = sz * zp
+        assembly.add(box((0, yt / 2, z), (pd, yt + 0.01, pw)), leg_col)
+        assembly.add(rbox((0, fh / 2, z), (fl, fh, pw * 1.2), fh / 2, "z"), leg_col)
+        assembly.add(box((0, yt - fh / 2, z), (fl * 0.9, fh, pw)), leg_col)
+    ys = uniform(rng, 0.2, 0.55) * yt
+    assembly.add(box((0, ys, 0), (uniform(rng, 0.04, 0.08), uniform(rng, 0.05, 0.1), 2 * zp)), leg_col)
+    variant = "trestle"
+    return variant
+
+
+def _pedestal_base(rng, assembly: Assembly, Dx, Lz, leg_col, yt):
+    """One or two columns (turned or plain) on discs or cross feet; returns the variant."""
+    r = uniform(rng, 0.04, 0.09)
+    fh = uniform(rng, 0.03, 0.06)
+    assembly.add(
+        revolve(_turned_profile(rng, r, yt + 0.01, int(rng.integers(0, 4))), "y", seg=28),
+        leg_col,
+    )
+    if rng.random() < 0.5:
+        rf = min(uniform(rng, 0.25, 0.42) * (Lz / 1.2), 0.45 * Dx)
+        assembly.add(
+            revolve([(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48),
+            leg_col,
+        )
+    else:
+        n = int(rng.choice([3, 4, 4, 5]))
+        Ra = min(uniform(rng, 0.3, 0.45) * (Lz / 1.2), 0.45 * Dx)
+        for i in range(n):
+            a = 2 * np.pi * i / n + np.pi / 4
+            d = np.array([np.cos(a), 0.0, np.sin(a)])
+            assembly.add(bar((0, fh * 2, 0), d * Ra + (0, fh / 2, 0), uniform(rng, 0.04, 0.07), fh), leg_col)
+    variant = "pedestal"
+    return variant
+
+
+def _leg_base(rng, assembly: Assembly, Dx, H, Lz, leg_col, shape, top_col, wood, yt):
+    """Four (or six) legs, splayed or tapered, round or square, with an apron and stretchers; returns the variant."""
+    lt = uniform(rng, 0.035, 0.08) if leg_col == wood else uniform(rng, 0.025, 0.05)
+    round_ = rng.random() < 0.5
+    taper = uniform(rng, 0.5, 0.9) if rng.random() < 0.5 else 1.0
+    splay = uniform(rng, 0.01, 0.05) if rng.random() < 0.25 else 0.0
+    if shape == "round":
+        q = Lz / 2 * uniform(rng, 0.45, 0.62)
+        xl = zl = q
+    else:
+        inset = uniform(rng, 0.02, 0.12)
+        xl, zl = Dx / 2 - lt / 2 - inset, Lz / 2 - lt / 2 - inset
+    tops = [(sx * xl, yt + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+    splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
+    if rng.random() < 0.75:  # apron
+        ah = uniform(rng, 0.05, 0.12)
+        at = uniform(rng, 0.02, 0.03)
+        yA = yt - ah / 2 + 0.002
+        assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+        assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
+        assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
+        assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
+    low = rng.random()
+    ylow = uniform(rng, 0.1, 0.3) * H
+    if low < 0.22 and splay == 0:
+        assembly.add(
+            box((0, ylow, 0), (2 * xl + lt * 0.8, uniform(rng, 0.02, 0.035), 2 * zl + lt * 0.8)),
+            top_col,
+        )
+    elif low < 0.45 and splay == 0:
+        sr = uniform(rng, 0.011, 0.02)
+        for sz in (-1, 1):
+            assembly.add(cyl((-xl, ylow, sz * zl), (xl, ylow, sz * zl), sr, seg=10), leg_col)
+        assembly.add(cyl((0, ylow, -zl), (0, ylow, zl), sr, seg=10), leg_col)
+    variant = "legs"
+    return variant
+
+
 def build(rng, assembly: Assembly) -> str:
     use = pick(rng, ["dining", "coffee", "desk", "bar"], [0.5, 0.2, 0.2, 0.1])
     shape = pick(rng, ["rect", "round", "square"], [0.6, 0.25, 0.15])
@@ -58,97 +168,11 @@ def build(rng, assembly: Assembly) -> str:
     else:
         assembly.add(rbox((0, yt + tt / 2, 0), (Dx, tt, Lz), uniform(rng, 0.0, 0.15)), top_col)
     if base == "legs":
-        lt = uniform(rng, 0.035, 0.08) if leg_col == wood else uniform(rng, 0.025, 0.05)
-        round_ = rng.random() < 0.5
-        taper = uniform(rng, 0.5, 0.9) if rng.random() < 0.5 else 1.0
-        splay = uniform(rng, 0.01, 0.05) if rng.random() < 0.25 else 0.0
-        if shape == "round":
-            q = Lz / 2 * uniform(rng, 0.45, 0.62)
-            xl = zl = q
-        else:
-            inset = uniform(rng, 0.02, 0.12)
-            xl, zl = Dx / 2 - lt / 2 - inset, Lz / 2 - lt / 2 - inset
-        tops = [(sx * xl, yt + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
-        splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, round_, taper, splay)
-        if rng.random() < 0.75:  # apron
-            ah = uniform(rng, 0.05, 0.12)
-            at = uniform(rng, 0.02, 0.03)
-            yA = yt - ah / 2 + 0.002
-            assembly.add(box((xl, yA, 0), (at, ah, 2 * zl)), leg_col)
-            assembly.add(box((-xl, yA, 0), (at, ah, 2 * zl)), leg_col)
-            assembly.add(box((0, yA, zl), (2 * xl, ah, at)), leg_col)
-            assembly.add(box((0, yA, -zl), (2 * xl, ah, at)), leg_col)
-        low = rng.random()
-        ylow = uniform(rng, 0.1, 0.3) * H
-        if low < 0.22 and splay == 0:
-            assembly.add(
-                box((0, ylow, 0), (2 * xl + lt * 0.8, uniform(rng, 0.02, 0.035), 2 * zl + lt * 0.8)),
-                top_col,
-            )
-        elif low < 0.45 and splay == 0:
-            sr = uniform(rng, 0.011, 0.02)
-            for sz in (-1, 1):
-                assembly.add(cyl((-xl, ylow, sz * zl), (xl, ylow, sz * zl), sr, seg=10), leg_col)
-            assembly.add(cyl((0, ylow, -zl), (0, ylow, zl), sr, seg=10), leg_col)
-        variant = "legs"
+        variant = _leg_base(rng, assembly, Dx, H, Lz, leg_col, shape, top_col, wood, yt)
     elif base == "pedestal":
-        r = uniform(rng, 0.04, 0.09)
-        fh = uniform(rng, 0.03, 0.06)
-        assembly.add(
-            revolve(_turned_profile(rng, r, yt + 0.01, int(rng.integers(0, 4))), "y", seg=28),
-            leg_col,
-        )
-        if rng.random() < 0.5:
-            rf = min(uniform(rng, 0.25, 0.42) * (Lz / 1.2), 0.45 * Dx)
-            assembly.add(
-                revolve([(0, 0), (rf, 0), (rf, fh * 0.5), (r * 1.5, fh * 2), (0, fh * 2)], "y", seg=48),
-                leg_col,
-            )
-        else:
-            n = int(rng.choice([3, 4, 4, 5]))
-            Ra = min(uniform(rng, 0.3, 0.45) * (Lz / 1.2), 0.45 * Dx)
-            for i in range(n):
-                a = 2 * np.pi * i / n + np.pi / 4
-                d = np.array([np.cos(a), 0.0, np.sin(a)])
-                assembly.add(bar((0, fh * 2, 0), d * Ra + (0, fh / 2, 0), uniform(rng, 0.04, 0.07), fh), leg_col)
-        variant = "pedestal"
+        variant = _pedestal_base(rng, assembly, Dx, Lz, leg_col, yt)
     elif base == "trestle":
-        zp = Lz / 2 - uniform(rng, 0.12, 0.3)
-        pw, pd = uniform(rng, 0.04, 0.08), uniform(rng, 0.06, 0.16)
-        fl = Dx * uniform(rng, 0.7, 0.95)
-        fh = uniform(rng, 0.04, 0.07)
-        for sz in (-1, 1):
-            z = sz * zp
-            assembly.add(box((0, yt / 2, z), (pd, yt + 0.01, pw)), leg_col)
-            assembly.add(rbox((0, fh / 2, z), (fl, fh, pw * 1.2), fh / 2, "z"), leg_col)
-            assembly.add(box((0, yt - fh / 2, z), (fl * 0.9, fh, pw)), leg_col)
-        ys = uniform(rng, 0.2, 0.55) * yt
-        assembly.add(box((0, ys, 0), (uniform(rng, 0.04, 0.08), uniform(rng, 0.05, 0.1), 2 * zp)), leg_col)
-        variant = "trestle"
+        variant = _trestle_base(rng, assembly, Dx, Lz, leg_col, yt)
     else:  # panel ends (desk style)
-        pt = uniform(rng, 0.03, 0.06)
-        col = top_col if rng.random() < 0.6 else leg_col
-        for sz in (-1, 1):
-            assembly.add(box((0, yt / 2, sz * (Lz / 2 - pt / 2 - 0.01)), (Dx * 0.95, yt + 0.01, pt)), col)
-        if rng.random() < 0.7:
-            assembly.add(box((-Dx / 2 + 0.06, yt * 0.6, 0), (0.02, yt * 0.5, Lz - 0.04)), col)
-        if rng.random() < 0.5:  # drawer unit on one side
-            uw = uniform(rng, 0.35, 0.5)
-            zc = Lz / 2 - pt - uw / 2
-            uh = yt * uniform(rng, 0.3, 1.0)
-            assembly.add(box((0, yt - uh / 2, zc), (Dx * 0.9, uh, uw)), col)
-            n = int(rng.integers(1, 4))
-            for i in range(n):
-                y = yt - (i + 1) * uh / n
-                assembly.cut(box((Dx * 0.45, y, zc), (0.02, 0.012, uw - 0.04)), shaded(col, 0.55))
-                assembly.add(
-                    cyl(
-                        (Dx * 0.45, y + uh / n / 2, zc - 0.06),
-                        (Dx * 0.45, y + uh / n / 2, zc + 0.06),
-                        0.012,
-                        seg=10,
-                    ),
-                    metal_rgb(rng, [0, 1, 2]),
-                )
-        variant = "panel"
+        variant = _panel_base(rng, assembly, Dx, Lz, leg_col, top_col, yt)
     return f"{use}/{shape}/{variant}"

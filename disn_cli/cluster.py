@@ -86,6 +86,15 @@ def _filesystem(uri: str):
         raise UsageError(f"{uri}: no file system for {protocol}:// ({exc}); install its fsspec package") from None
 
 
+def _put(fs, path: str, data: bytes) -> None:
+    """Store ``data`` at ``path`` of an fsspec file system in one put of the complete object
+    (object stores publish it whole or not at all)."""
+    parent = path.rsplit("/", 1)[0]
+    if parent:
+        fs.makedirs(parent, exist_ok=True)  # object stores: nothing to do
+    fs.pipe_file(path, data)
+
+
 def _join(base: str, relative: str) -> str:
     return base.rstrip("/") + "/" + relative
 
@@ -364,10 +373,7 @@ class BatchWorker:
         data = mesh_mod.mesh_bytes(result.mesh, self.fmt)
         fs, path = _filesystem(job["target"])
         try:
-            parent = path.rsplit("/", 1)[0]
-            if parent:
-                fs.makedirs(parent, exist_ok=True)
-            fs.pipe_file(path, data)  # one put of the complete object
+            _put(fs, path, data)
         except (OSError, ValueError) as exc:
             raise OutputError(f"{job['output']}: cannot write the mesh ({type(exc).__name__}: {exc})") from None
         return len(data)
@@ -521,7 +527,7 @@ class ResultsTable:
                     raise mesh_mod._output_error(path, exc) from None
             else:
                 fs, p = _filesystem(path)
-                fs.pipe_file(p, data)
+                _put(fs, p, data)
         except (OSError, ValueError) as exc:
             raise OutputError(f"{path}: cannot write the results table ({exc})") from None
 
@@ -603,6 +609,31 @@ def _parquet_bytes(rows: list[dict]) -> bytes | None:
 class _Stop(Exception):
     def __init__(self, code: int):
         self.code = code
+
+
+class _Signals:
+    """SIGINT / SIGTERM: raise at once while no Ray call is running; inside the scheduling loop
+    (where an exception raised in a handler would surface from Ray's C++ code as SystemError)
+    remember the signal, and the loop raises it after its current wait (at most one second)."""
+
+    def __init__(self) -> None:
+        self.deferred = False
+        self.code: int | None = None
+
+    def handler(self, signum, frame) -> None:
+        code = EXIT_SIGTERM if signum == signal.SIGTERM else EXIT_SIGINT
+        if self.deferred and self.code is None:
+            self.code = code
+            return
+        raise _Stop(code)
+
+    def install(self) -> None:
+        signal.signal(signal.SIGTERM, self.handler)
+        signal.signal(signal.SIGINT, self.handler)
+
+    def check(self) -> None:
+        if self.code is not None:
+            raise _Stop(self.code)
 
 
 def _one_line(message: str) -> str:
@@ -801,6 +832,7 @@ def _run_on_ray(
     progress: _Progress,
     table: ResultsTable,
     order: list[str],
+    signals: _Signals,
 ) -> dict:
     """Reconstruct ``todo`` on actors; ``take(job, row)`` receives each final row.  Returns
     statistics (actors, peak memory per actor, time to the first ready actor)."""
@@ -809,6 +841,9 @@ def _run_on_ray(
     from ray.exceptions import GetTimeoutError, RayActorError, RayError
 
     total_cpus = float(ray.cluster_resources().get("CPU", 0.0))
+    largest = max((n.get("Resources", {}).get("CPU", 0.0) for n in ray.nodes() if n.get("Alive")), default=0.0)
+    if 0 < largest < cpus_per_actor:
+        raise UsageError(f"--cpus-per-actor {cpus_per_actor}: no node of the cluster has that many CPUs ({largest:g})")
     n_actors = actors_wanted or max(1, int(total_cpus // cpus_per_actor))
     n_actors = max(1, min(n_actors, len(todo)))
     remote_cls = ray.remote(BatchWorker)
@@ -905,6 +940,7 @@ def _run_on_ray(
                 failed_attempt(index, row)
             else:
                 finish(index, row)
+        signals.check()
         progress.update()
         table.checkpoint(order)
     stats = {"actors": len(actors), "first_ready_s": first_ready, "peak_rss_mib": None}
@@ -1046,17 +1082,16 @@ def batch(
     if out_local is not None:
         _remove_stale_temps(todo, out_local)
 
-    def stop(signum, frame):
-        raise _Stop(EXIT_SIGTERM if signum == signal.SIGTERM else EXIT_SIGINT)
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
+    signals = _Signals()
+    signals.install()
     t_start = time.perf_counter()
     stats, start_s, exit_code, ray = {}, None, 0, None
     settings = _Settings(str(model_path), cpus_per_actor, precision, spin, asdict(options), fmt, force, skip_existing)
     try:
         if todo:
             ray, start_s = _start_ray(ray_address, num_cpus)
+            signals.install()  # ours again, whatever Ray installed
+            signals.deferred = True
             progress.update(force=True)
             stats = _run_on_ray(
                 ray,
@@ -1070,6 +1105,7 @@ def batch(
                 progress,
                 table,
                 order,
+                signals,
             )
     except _Stop as exc:
         exit_code = exc.code

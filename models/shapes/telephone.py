@@ -24,6 +24,45 @@ from models.shapes.primitives import (
 )
 
 
+def _smartphone_face(rng, assembly: Assembly, H, T, Wd, bez, body, rc, xf):
+    """A smartphone's screen, earpiece, home button, camera bump and side buttons on its slab."""
+    top_b, bot_b = bez + uniform(rng, 0.0, 0.2), bez + uniform(rng, 0.0, 0.2)
+    sh = H - top_b - bot_b
+    scr = extrude(
+        rrect(Wd - 2 * bez, sh, max(rc - bez, 0.01)).translate((0, bot_b + sh / 2)),
+        "zy",
+        xf - 0.006,
+        xf + 0.01,
+    )
+    assembly.cut(scr, GLASS)
+    if top_b > 0.08:
+        assembly.cut(rbox((xf, H - top_b / 2, 0), (0.01, 0.018, Wd * 0.2), 0.008, "x"), DARK)
+    if bot_b > 0.12 and rng.random() < 0.6:
+        assembly.cut(
+            cyl(
+                (xf - 0.006, bot_b / 2, 0),
+                (xf + 0.01, bot_b / 2, 0),
+                min(bot_b * 0.3, 0.07),
+                seg=24,
+            ),
+            shaded(body, 0.8),
+        )
+    # camera bump on the back
+    ncam = int(rng.integers(1, 4))
+    cb = uniform(rng, 0.15, 0.3)
+    cz = Wd / 2 - cb / 2 - uniform(rng, 0.05, 0.1)
+    cy = H - cb / 2 - uniform(rng, 0.05, 0.1)
+    assembly.add(rbox((-xf, cy, cz), (0.04, cb, cb), cb / 4, "x"), shaded(body, 0.85))
+    for i in range(ncam):
+        yy = cy + (cb * 0.25) * (1 - i) if ncam > 1 else cy
+        assembly.add(cyl((-xf - 0.015, yy, cz), (-xf - 0.032, yy, cz), cb * 0.17, seg=16), GLASS)
+    for y, zs in ((H * 0.7, 1), (H * 0.6, 1), (H * 0.7, -1)):
+        assembly.add(
+            rbox((0, y, zs * Wd / 2), (T * 0.4, uniform(rng, 0.08, 0.16), 0.03), 0.01, "z"),
+            shaded(body, 0.9),
+        )
+
+
 def build(rng, assembly: Assembly) -> str:
     kind = pick(rng, ["smartphone", "feature", "desk"], [0.55, 0.2, 0.25])
     body = pick(
@@ -44,41 +83,7 @@ def build(rng, assembly: Assembly) -> str:
         xf = T / 2
         bez = uniform(rng, 0.025, 0.07)
         if kind == "smartphone":
-            top_b, bot_b = bez + uniform(rng, 0.0, 0.2), bez + uniform(rng, 0.0, 0.2)
-            sh = H - top_b - bot_b
-            scr = extrude(
-                rrect(Wd - 2 * bez, sh, max(rc - bez, 0.01)).translate((0, bot_b + sh / 2)),
-                "zy",
-                xf - 0.006,
-                xf + 0.01,
-            )
-            assembly.cut(scr, GLASS)
-            if top_b > 0.08:
-                assembly.cut(rbox((xf, H - top_b / 2, 0), (0.01, 0.018, Wd * 0.2), 0.008, "x"), DARK)
-            if bot_b > 0.12 and rng.random() < 0.6:
-                assembly.cut(
-                    cyl(
-                        (xf - 0.006, bot_b / 2, 0),
-                        (xf + 0.01, bot_b / 2, 0),
-                        min(bot_b * 0.3, 0.07),
-                        seg=24,
-                    ),
-                    shaded(body, 0.8),
-                )
-            # camera bump on the back
-            ncam = int(rng.integers(1, 4))
-            cb = uniform(rng, 0.15, 0.3)
-            cz = Wd / 2 - cb / 2 - uniform(rng, 0.05, 0.1)
-            cy = H - cb / 2 - uniform(rng, 0.05, 0.1)
-            assembly.add(rbox((-xf, cy, cz), (0.04, cb, cb), cb / 4, "x"), shaded(body, 0.85))
-            for i in range(ncam):
-                yy = cy + (cb * 0.25) * (1 - i) if ncam > 1 else cy
-                assembly.add(cyl((-xf - 0.015, yy, cz), (-xf - 0.032, yy, cz), cb * 0.17, seg=16), GLASS)
-            for y, zs in ((H * 0.7, 1), (H * 0.6, 1), (H * 0.7, -1)):
-                assembly.add(
-                    rbox((0, y, zs * Wd / 2), (T * 0.4, uniform(rng, 0.08, 0.16), 0.03), 0.01, "z"),
-                    shaded(body, 0.9),
-                )
+            _smartphone_face(rng, assembly, H, T, Wd, bez, body, rc, xf)
             return kind
         # feature phone with keypad
         sy0 = H * 0.55

@@ -28,8 +28,27 @@ def test_manifest_checks_out_and_is_small():
     assert "sdf_points_int8.onnx" in manifest["files"]  # --precision int8 works out of the box
 
 
-@pytest.mark.parametrize("name", ["chair.png", "sofa.jpg"])
+# Regression guards on the shipped model, as a user checks a reconstruction, at the tests' 64^3:
+# the mesh against the example's own ground truth (F-score at 5 % of the cube, `disn evaluate`),
+# its silhouette through its own estimated camera against the input's foreground, and the int8
+# point part against fp32.  The shipped model measures F@5% 0.766 (chair) / 0.475 (sofa),
+# silhouette IoU 0.61 / 0.73 and int8 vs fp32 volume IoU 0.973 (chair); docs/MODEL_CARD.md has
+# the 128^3 figures.  The F-score and silhouette bounds sit about 0.05 below, the int8 bound at
+# about twice today's volume difference: float differences between machines change the field far
+# less than the int8 weights do, and those move the chair's F@5% by 0.001, while a clearly worse
+# shape network, a camera network that places the mesh wrongly or a broken quantisation fall
+# below.  They are re-measured for a new shipped model.
+CHAIR_MIN_FSCORE5 = 0.72
+EXAMPLE_GUARDS = {  # name: (minimum F@5% against the ground truth, minimum silhouette IoU)
+    "chair.png": (CHAIR_MIN_FSCORE5, 0.55),
+    "sofa.jpg": (0.43, 0.67),
+}
+INT8_MIN_VOLUME_IOU = 0.95
+
+
+@pytest.mark.parametrize("name", list(EXAMPLE_GUARDS))
 def test_bundled_example_reconstructs(tmp_path, name):
+    min_fscore5, min_silhouette = EXAMPLE_GUARDS[name]
     out = tmp_path / "mesh.obj"
     proc = subprocess.run(
         [
@@ -57,12 +76,7 @@ def test_bundled_example_reconstructs(tmp_path, name):
     mesh = trimesh.load(out, force="mesh")
     assert mesh.is_watertight and len(mesh.faces) > 100
     assert (tmp_path / "p.png").is_file()
-    # Regression guards on what this (under-trained) model does learn, not quality claims
-    # (docs/MODEL_CARD.md has the measured figures).  In 3D, against the example's own
-    # ground-truth mesh (a held-out procedural shape), as a user checks it: F-score at 5 % of
-    # the cube.  Model 0.4.0 scores 0.77 (chair) / 0.48 (sofa) here, model 0.3.0 0.70 / 0.42,
-    # model 0.2.0 0.60 / 0.43, model 0.1.0 scored 0.22 / 0.17, so this fails on a regression to
-    # the first model.
+    # in 3D, against the example's ground-truth mesh (a held-out procedural shape)
     proc = subprocess.run(
         [sys.executable, "-m", "disn_cli", "evaluate", str(out), str(EXAMPLES / f"{Path(name).stem}_gt.ply")],
         cwd=ROOT,
@@ -71,13 +85,10 @@ def test_bundled_example_reconstructs(tmp_path, name):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout
-    # Seen from its estimated camera, the mesh covers most of the object's silhouette: a guard
-    # against a mesh in the wrong place or frame, not a quality figure.  The better a model's
-    # 3D shape, the looser this got while the camera estimate (17 px off) did not improve:
-    # 0.93 / 0.93 for model 0.1.0 (an extruded silhouette), 0.67 / 0.72 for 0.2.0, 0.59 / 0.70
-    # for 0.3.0, 0.61 / 0.73 for 0.4.0 (a better camera) at this resolution (docs/MODEL_CARD.md,
-    # "The bundled examples").
+    assert json.loads(proc.stdout)["fscore"]["5"] >= min_fscore5, proc.stdout
+    # seen from its estimated camera, the mesh covers the object's silhouette: the camera and
+    # the mesh's place and frame (a mesh extruded from the silhouette would also score high here,
+    # the F-score above catches that)
     K, RT = np.array(record["camera"]["K"]), np.array(record["camera"]["RT"])
     uv = camera.project(np.asarray(mesh.vertices), K, RT) - 0.5
     silhouette = np.zeros((137, 137), bool)
@@ -88,14 +99,14 @@ def test_bundled_example_reconstructs(tmp_path, name):
     _, model_mask, _ = image.prepare_model_input(loaded, image.foreground_mask(loaded), 0.8, 137)
     foreground = model_mask > 0.5
     iou = (silhouette & foreground).sum() / (silhouette | foreground).sum()
-    assert iou > 0.5, iou
+    assert iou >= min_silhouette, iou
 
 
 def test_int8_precision_reconstructs_close_to_fp32(tmp_path):
     """--precision int8 runs the shipped int8 point part, and its mesh is the fp32 one up to
-    quantisation: volume IoU >= 0.9 against the fp32 mesh of the same image and resolution
-    (measured 0.94-0.99 at 128^3, docs/PERFORMANCE.md), and the same F@5 % guard against the
-    ground truth as above."""
+    quantisation: volume IoU against the fp32 mesh of the same image and resolution at least
+    INT8_MIN_VOLUME_IOU (docs/PERFORMANCE.md has the 256^3 figures), and the chair's F@5 %
+    guard against the ground truth as above."""
     from disn_cli.metrics import volume_iou
 
     meshes = {}
@@ -126,7 +137,7 @@ def test_int8_precision_reconstructs_close_to_fp32(tmp_path):
         meshes[precision] = trimesh.load(out, force="mesh")
     assert not np.array_equal(meshes["fp32"].vertices, meshes["int8"].vertices)
     iou = volume_iou(meshes["fp32"], meshes["int8"])
-    assert iou >= 0.9, iou
+    assert iou >= INT8_MIN_VOLUME_IOU, iou
     proc = subprocess.run(
         [sys.executable, "-m", "disn_cli", "evaluate", str(tmp_path / "int8.ply"), str(EXAMPLES / "chair_gt.ply")],
         cwd=ROOT,
@@ -135,4 +146,4 @@ def test_int8_precision_reconstructs_close_to_fp32(tmp_path):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["fscore"]["5"] >= 0.35, proc.stdout
+    assert json.loads(proc.stdout)["fscore"]["5"] >= CHAIR_MIN_FSCORE5, proc.stdout

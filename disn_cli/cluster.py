@@ -249,7 +249,7 @@ def _expand(raw: str, column: str | None, from_list: bool = False) -> list[tuple
             if Path(p).suffix.lower() not in _IMAGE_SUFFIXES or not p.startswith(base):
                 continue
             rel_file = p[len(base) :]
-            uri = fs.unstrip_protocol(p) if hasattr(fs, "unstrip_protocol") else f"{protocol}://{p}"
+            uri = f"{protocol}://{p}"
             items.append((uri, uri, Path(rel_file).with_suffix("").as_posix(), False))
         if not items:
             raise InputError(f"{raw}: folder holds no image files")
@@ -762,10 +762,10 @@ def _existing_outputs(jobs: list[BatchJob], output: str) -> set[str]:
     if len(local) < len(jobs):
         fs, root = _filesystem(output)
         try:
-            listed = {fs.unstrip_protocol(p) for p in fs.find(root)} if fs.exists(root) else set()
+            listed = set(fs.find(root)) if fs.exists(root) else set()
         except OSError as exc:
             raise OutputError(f"{output}: cannot list ({exc})") from None
-        found |= {j.target for j in jobs if not j.local_out and j.target in listed}
+        found |= {j.target for j in jobs if not j.local_out and _filesystem(j.target)[1] in listed}
     return found
 
 

@@ -284,27 +284,44 @@ def test_batch_resumes_after_the_driver_is_killed(full_run, ray_cluster, photo_f
 
 
 def test_batch_list_files_and_uris(full_run, ray_cluster, photo_folder, tmp_path):
+    """List files (text with a relative entry, a file:// URI and a local:// URI; CSV; Parquet)
+    and a folder given as a URI, written to a local:// URI: fsspec's local file system, which
+    takes the object-store code path (reads, one put per mesh, listing for --skip-existing)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     lists = tmp_path / "lists"
     lists.mkdir()
-    (lists / "a.txt").write_text(
-        f"# photos\n../{photo_folder.name}/img_01.png\n\n{(photo_folder / 'img_02.png').as_uri()}\n"
-    )
+    file_uri = (photo_folder / "img_02.png").as_uri()
+    local_uri = f"local://{photo_folder / 'img_05.png'}"
+    (lists / "a.txt").write_text(f"# photos\n../{photo_folder.name}/img_01.png\n\n{file_uri}\n{local_uri}\n")
     (lists / "b.csv").write_text(f"id,path\n7,{photo_folder / 'img_04.png'}\n")
     pq.write_table(pa.table({"n": [1], "image": [str(photo_folder / "sub" / "img_26.png")]}), lists / "c.parquet")
     shutil.copytree(photo_folder, tmp_path / photo_folder.name)  # a.txt's relative entry
+    remote_in = tmp_path / "remote_in"
+    remote_in.mkdir()
+    for name in ("img_06.png", "img_07.jpg"):
+        shutil.copy(photo_folder / name, remote_in / name)
     out = tmp_path / "out"
-    proc = _batch(
-        lists / "a.txt", lists / "b.csv", lists / "c.parquet", "-o", out.as_uri(), "--resolution", RESOLUTION,
-        "--ray-address", ray_cluster,
-    )  # fmt: skip
+    args = [
+        lists / "a.txt", lists / "b.csv", lists / "c.parquet", f"local://{remote_in}", "-o", f"local://{out}",
+        "--resolution", RESOLUTION, "--ray-address", ray_cluster,
+    ]  # fmt: skip
+    proc = _batch(*args)
     assert proc.returncode == 0, proc.stderr
     reference = full_run[0]
-    for produced, rel in (("img_01", "img_01"), ("img_02", "img_02"), ("img_04", "img_04"), ("img_26", "sub/img_26")):
-        assert (out / f"{produced}.obj").read_bytes() == (reference / f"{rel}.obj").read_bytes()
-    assert [r["status"] for r in _table(out)] == ["done"] * 4
+    expected = ["img_01", "img_02", "img_05", "img_04", "sub/img_26", "img_06", "img_07"]
+    for rel in expected:
+        assert (out / f"{Path(rel).name}.obj").read_bytes() == (reference / f"{rel}.obj").read_bytes(), rel
+    rows = _table(out)
+    assert [Path(r["output"]).name for r in rows] == [f"{Path(rel).name}.obj" for rel in expected]
+    assert [r["status"] for r in rows] == ["done"] * len(expected)
+    assert rows[2]["input"] == local_uri and rows[5]["input"] == f"local://{remote_in / 'img_06.png'}"
+
+    again = _batch(*args, "--skip-existing", "--json")  # found by listing the output URI
+    assert again.returncode == 0, again.stderr
+    assert [json.loads(line)["status"] for line in again.stdout.splitlines()] == ["skipped"] * len(expected)
+    assert _table(out) == rows
 
 
 def test_batch_usage_errors_start_no_cluster(tmp_path, photo_folder):

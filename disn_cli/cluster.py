@@ -882,7 +882,8 @@ def _run_on_ray(
         ready_refs[fresh.ready.remote()] = fid
 
     def finish(index, row):
-        row["attempts"] = len(errors.get(index, [])) + (0 if row["status"] == "failed" else 1)
+        if row["status"] != "skipped":
+            row["attempts"] = len(errors.get(index, [])) + (0 if row["status"] == "failed" else 1)
         take(todo[index], row)
 
     def failed_attempt(index, row):

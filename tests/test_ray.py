@@ -1,7 +1,9 @@
 """``disn batch`` on a real Ray cluster: a head node (2 CPUs) and a second worker node (1 CPU),
-both on this machine and bound to 127.0.0.1, started with ``ray start`` in a private temporary
-folder; the CLI runs as a subprocess, as a user runs it.  Skipped when Ray (the ``ray`` extra)
-is not installed."""
+both on this machine with node address 127.0.0.1 (Ray's servers still listen on all
+interfaces: Ray 2.61 has no option against it), started with ``ray start`` on free ports in a
+private temporary folder and stopped by their process ids (``ray stop`` would stop every Ray of
+the machine).  The CLI runs as a subprocess, as a user runs it.  Skipped when Ray (the ``ray``
+extra) is not installed."""
 
 from __future__ import annotations
 

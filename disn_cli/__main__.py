@@ -22,9 +22,21 @@ def main(argv: list[str] | None = None) -> int:
     # memory once, so the CLI takes the steady setting.  numpy reads the variable at import,
     # so it is set before any import of numpy; a value the user set wins.
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
-    from disn_cli.app import run
+    value = os.environ["NUMPY_MADVISE_HUGEPAGE"]
+    try:
+        int(value)  # numpy's own parse: anything else makes its import fail
+    except ValueError:
+        sys.stderr.write(f"disn: error: NUMPY_MADVISE_HUGEPAGE={value!r}: must be an integer (0 or 1) or unset\n")
+        return 2
+    from disn_cli.signals import install_start_up_handler
 
-    return run(args)
+    install_start_up_handler()
+    try:
+        from disn_cli.app import run
+
+        return run(args)
+    except KeyboardInterrupt:  # Ctrl-C during the imports, before run() handles it
+        return 130
 
 
 def console() -> None:
@@ -35,7 +47,10 @@ def console() -> None:
     onnxruntime, which took about 0.07 s per run here (docs/PERFORMANCE.md).  Only the standard
     streams are left to flush.
     """
-    code = main()
+    try:
+        code = main()
+    except KeyboardInterrupt:  # Ctrl-C between main's own handlers
+        code = 130
     try:
         sys.stdout.flush()
     except (BrokenPipeError, OSError):  # a closed pipe: nothing more can be said there

@@ -69,6 +69,43 @@ def from_r2n2(
     return cv.intrinsics(image_size), RT
 
 
+#: Tolerance of the rotation check: |R R^T - I| per entry, R = RT[:, :3] / its scale.
+ORTHONORMAL_TOLERANCE = 1e-3
+#: Largest condition number of K accepted (focal lengths and principal point of any real camera
+#: are far below; 1e300 or a zero focal length are not).
+MAX_K_CONDITION = 1e9
+
+
+def camera_problem(K: np.ndarray, RT: np.ndarray) -> str | None:
+    """What makes (K, RT) unusable, in words, or None: non-finite values, K not invertible (or
+    not of the form [[fx, s, cx], [0, fy, cy], [0, 0, 1]] up to scale), RT[:, :3] not a positive
+    scale times a rotation, or the object's centre (the origin) not in front of the camera."""
+    K = np.asarray(K, dtype=np.float64)
+    RT = np.asarray(RT, dtype=np.float64)
+    if not (np.isfinite(K).all() and np.isfinite(RT).all()):
+        return "camera has non-finite values"
+    with np.errstate(all="ignore"):
+        if K[2, 2] == 0 or np.abs(K[2, :2]).max() > 1e-9 * abs(K[2, 2]) or abs(K[1, 0]) > 1e-9 * abs(K[2, 2]):
+            return "K is not an intrinsic matrix (last row must be 0 0 1, K[1][0] 0)"
+        Kn = K / K[2, 2]
+        if not (Kn[0, 0] > 0 and Kn[1, 1] > 0):
+            return "K has a zero or negative focal length"
+        cond = np.linalg.cond(Kn)
+        if not (np.isfinite(cond) and cond < MAX_K_CONDITION):
+            return "K is singular or ill-conditioned"
+        M = RT[:, :3]
+        det = float(np.linalg.det(M))
+        if not (np.isfinite(det) and det > 0):
+            return "RT's rotation part is singular or a reflection"
+        scale = det ** (1.0 / 3.0)
+        R = M / scale
+        if not np.abs(R @ R.T - np.eye(3)).max() <= ORTHONORMAL_TOLERANCE:
+            return "RT's rotation part is not a rotation times a scale"
+        if not RT[2, 3] > 0:
+            return "the object is behind the camera (RT's depth of the origin is not positive)"
+    return None
+
+
 def to_camera(points: np.ndarray, RT: np.ndarray) -> np.ndarray:
     """(N, 3) object-frame points -> (N, 3) camera-frame points."""
     return np.asarray(points) @ RT[:, :3].T + RT[:, 3]

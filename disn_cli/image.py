@@ -31,7 +31,7 @@ import numpy as np
 from PIL import Image, ImageCms, ImageOps, UnidentifiedImageError
 
 from disn_cli.conventions import BACKGROUND_RGB, IMAGE_SIZE_PX
-from disn_cli.errors import InputError, OutputError, UsageError
+from disn_cli.errors import InputError, UsageError
 
 #: What :func:`load_image` reads (documentation string for help texts).
 SUPPORTED = "PNG, JPEG, WebP, BMP, TIFF, GIF (first frame)"
@@ -230,13 +230,80 @@ def _too_large(name: str, size: tuple[int, int] | None) -> InputError:
     if size is None:
         return InputError(f"{name}: image is larger than the {limit} limit; downscale it before use")
     w, h = size
+    mp = w * h / 1e6
+    digits = 0  # as many decimals as it takes to show the size above the limit (64.01 MP, not 64)
+    while digits < 6 and float(f"{mp:.{digits}f}") <= MAX_PIXELS / 1e6:
+        digits += 1
     return InputError(
-        f"{name}: image is {w}x{h} px ({w * h / 1e6:.0f} MP), larger than the {limit} limit; downscale it before use"
+        f"{name}: image is {w}x{h} px ({mp:.{digits}f} MP), larger than the {limit} limit; downscale it before use"
     )
 
 
 def _corrupt(name: str) -> InputError:
     return InputError(f"{name}: truncated or corrupt image data; re-export or re-download the file")
+
+
+def read_stream(stream, name: str = "<stdin>") -> bytes:
+    """Read an image from a binary stream (stdin) with the file limit applied while reading:
+    never more than :data:`MAX_FILE_BYTES` + 1 bytes are held.  A stream whose first bytes are
+    no supported image is not read further (:func:`load_image` then names what it is)."""
+    if stream is None:
+        raise InputError(f"{name}: standard input is closed; pipe an image into disn or give a file")
+    chunks, total = [], 0
+    try:
+        while total < 64:
+            chunk = stream.read(64 - total)
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
+            total += len(chunk)
+        if _sniff(b"".join(chunks)) is None:
+            return b"".join(chunks)
+        while True:
+            chunk = stream.read(1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > MAX_FILE_BYTES:
+                raise InputError(
+                    f"{name}: more than {MAX_FILE_BYTES / 2**20:.0f} MiB on standard input, larger than the "
+                    f"{MAX_FILE_BYTES / 2**20:.0f} MiB limit; downscale or recompress it"
+                )
+    except OSError as exc:
+        raise InputError(f"{name}: cannot read standard input ({exc.strerror or exc})") from None
+    return b"".join(chunks)
+
+
+#: Extensions of image formats that are not read, for the notes of a folder run.
+UNSUPPORTED_SUFFIXES = {
+    ".heic": "HEIC",
+    ".heif": "HEIC",
+    ".avif": "AVIF",
+    ".psd": "Photoshop PSD",
+    ".svg": "SVG",
+    ".ico": "ICO",
+    ".jp2": "JPEG 2000",
+    ".ppm": "PPM/PGM",
+    ".pgm": "PPM/PGM",
+    ".eps": "PostScript",
+}
+
+
+def unsupported_kind(path: str | os.PathLike) -> str | None:
+    """The name of a known image format that is not supported (HEIC, PSD, SVG, ...) when the
+    regular file ``path`` holds one (by content, else by extension), else None.  Never raises."""
+    try:
+        p = Path(path)
+        if not p.is_file():
+            return None
+        with open(p, "rb") as fh:
+            head = fh.read(64)
+        if _sniff(head) is not None:
+            return None
+        return _sniff_unsupported(head) or UNSUPPORTED_SUFFIXES.get(p.suffix.lower())
+    except Exception:  # noqa: BLE001 - documented: never raises
+        return None
 
 
 def _read_source(source: str | os.PathLike | bytes, name: str | None) -> tuple[bytes, str]:
@@ -530,6 +597,64 @@ def _estimate_mask(img: LoadedImage, threshold: float) -> np.ndarray:
     return mask.astype(np.float32)
 
 
+#: A plain-background mask is implausible (exit 3) when more than this fraction of the object's
+#: hull (:func:`_span_hull`) was called background although its colour is at least half the threshold away
+#: from the background: an object close to the background colour (white on white) of which
+#: only the outline or the shading was found.  Doubtful (a warning) above MASK_DOUBTFUL.
+MASK_IMPLAUSIBLE = 0.25
+MASK_DOUBTFUL = 0.10
+
+
+def _span_hull(obj: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels between the first and last object pixel of their row or of their
+    column (what the object's outline encloses, open sides included: numpy only, no
+    scikit-image import per run)."""
+    h, w = obj.shape
+    rows, cols = obj.any(axis=1), obj.any(axis=0)
+    left = np.where(rows, obj.argmax(axis=1), w)
+    right = np.where(rows, w - 1 - obj[:, ::-1].argmax(axis=1), -1)
+    top = np.where(cols, obj.argmax(axis=0), h)
+    bottom = np.where(cols, h - 1 - obj[::-1].argmax(axis=0), -1)
+    u, v = np.arange(w)[None, :], np.arange(h)[:, None]
+    return ((u >= left[:, None]) & (u <= right[:, None])) | ((v >= top[None, :]) & (v <= bottom[None, :]))
+
+
+def judge_estimated_mask(img: LoadedImage, mask: np.ndarray, threshold: float = DEFAULT_THRESHOLD) -> list[str]:
+    """Judge a mask estimated from a plain background before anything is reconstructed from it.
+
+    Raises InputError (with the ``--mask`` hint) when it is implausible (see
+    :data:`MASK_IMPLAUSIBLE`); returns warnings when it is merely doubtful (an off-background
+    share above :data:`MASK_DOUBTFUL`, or an object that touches three or four sides of the
+    frame, so that it is probably cut off or the background was not found)."""
+    obj = np.asarray(mask) > 0.5
+    if not obj.any():
+        return []
+    bg = _background_colour(_border_pixels(img.rgb), threshold).astype(np.float32)
+    dist = np.abs(img.rgb[:, :, 0] - bg[0])
+    for c in (1, 2):
+        np.maximum(dist, np.abs(img.rgb[:, :, c] - bg[c]), out=dist)
+    hull = _span_hull(obj)
+    faint = float((hull & ~obj & (dist > 0.5 * threshold)).sum()) / max(1.0, float(hull.sum()))
+    warnings_ = []
+    if faint > MASK_IMPLAUSIBLE:
+        raise InputError(
+            f"{img.name}: the object could not be told from the background ({faint:.0%} of its outline's area "
+            "has a colour close to the background); pass --mask FILE or an image with transparency"
+        )
+    if faint > MASK_DOUBTFUL:
+        warnings_.append(
+            f"{img.name}: the mask may be incomplete ({faint:.0%} of the object's area is close to the "
+            "background colour); check the preview, or pass --mask FILE"
+        )
+    sides = int(obj[0].any()) + int(obj[-1].any()) + int(obj[:, 0].any()) + int(obj[:, -1].any())
+    if sides >= 3:
+        warnings_.append(
+            f"{img.name}: the object touches {sides} sides of the frame; it may be cut off or the background "
+            "not found (pass --mask FILE)"
+        )
+    return warnings_
+
+
 def foreground_mask(
     img: LoadedImage, mask: np.ndarray | None = None, threshold: float = DEFAULT_THRESHOLD
 ) -> np.ndarray:
@@ -727,42 +852,24 @@ def prepare_model_input(
     return rgb, out_mask, framing
 
 
-def save_image(array: np.ndarray, path: str | os.PathLike) -> None:
-    """Write (H, W), (H, W, 3) or (H, W, 4) float values in [0, 1] as an 8-bit PNG.
+def png_from_array(array: np.ndarray) -> bytes:
+    """(H, W), (H, W, 3) or (H, W, 4) float values in [0, 1] -> 8-bit PNG bytes.
 
-    Values are clipped and rounded; NaN becomes 0.  Raises OutputError when the file cannot be
-    written.
-    """
+    Values are clipped and rounded; NaN becomes 0."""
+    from disn_cli.output import png_bytes
+
     a = np.asarray(array, dtype=np.float64)
     if a.ndim == 3 and a.shape[2] == 1:
         a = a[:, :, 0]
     if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (3, 4))):
         raise ValueError(f"expected (H, W), (H, W, 3) or (H, W, 4), got {a.shape}")
     u8 = np.round(np.clip(np.nan_to_num(a), 0.0, 1.0) * 255.0).astype(np.uint8)
-    write_png_atomic(Image.fromarray(u8), path, "image")
+    return png_bytes(Image.fromarray(u8))
 
 
-def write_png_atomic(picture: Image.Image, path: str | os.PathLike, what: str = "image") -> None:
-    """Save a PIL image as PNG atomically (hidden temporary file + rename), so that an
-    interrupted or failed run never leaves a half-written PNG; the temporary file never
-    outlives a failure.  Raises OutputError("<path>: cannot write the <what> ...")."""
-    import secrets
+def save_image(array: np.ndarray, path: str | os.PathLike, force: bool = True) -> None:
+    """Write an array as an 8-bit PNG (:func:`png_from_array`) atomically
+    (:mod:`disn_cli.output`).  Raises OutputError when the file cannot be written."""
+    from disn_cli.output import write_atomic
 
-    directory, base = os.path.split(os.path.abspath(os.fspath(path)))
-    tmp = os.path.join(directory, f".{base}.{secrets.token_hex(4)}.tmp")
-    try:
-        try:
-            picture.save(tmp, format="PNG")
-            os.replace(tmp, os.fspath(path))
-        finally:
-            if os.path.lexists(tmp):
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
-    except FileNotFoundError:
-        raise OutputError(f"{path}: cannot write the {what}: the folder does not exist") from None
-    except PermissionError:
-        raise OutputError(f"{path}: cannot write the {what} (permission denied)") from None
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write the {what} ({exc.strerror or exc})") from None
+    write_atomic(path, png_from_array(array), "image", force=force)

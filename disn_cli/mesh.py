@@ -12,17 +12,15 @@ writer here (several times faster than trimesh's text exporters).
 
 from __future__ import annotations
 
-import errno
 import functools
 import os
-import secrets
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from disn_cli import camera
+from disn_cli import camera, output
 from disn_cli import conventions as cv
 from disn_cli.errors import MeshError, OutputError, UsageError
 
@@ -625,120 +623,93 @@ def _exporter(fmt: str) -> Exporter:
 def format_from_path(path: str | os.PathLike) -> str:
     """Format key (registry extension) of an output path, from its extension."""
     suffix = Path(path).suffix.lower().lstrip(".")
+    if not suffix:
+        raise UsageError(f"{path}: no file extension to tell the mesh format; name it {_supported()} or pass --format")
     if suffix not in EXPORTERS:
-        what = f"extension '.{suffix}'" if suffix else "no extension"
-        raise UsageError(f"{path}: {what} is not a mesh format; use one of {_supported()}")
+        raise UsageError(f"{path}: extension '.{suffix}' is not a mesh format; use one of {_supported()}")
     return suffix
 
 
 def mesh_bytes(mesh: Mesh, fmt: str) -> bytes:
-    """The mesh serialised in ``fmt`` (a registry key such as "obj"), e.g. for stdout."""
-    return _exporter(fmt).write(mesh)
+    """The mesh serialised in ``fmt`` (a registry key such as "obj"), e.g. for stdout; distinct
+    vertices never share a written position (:func:`separate_coincident_vertices`)."""
+    return _exporter(fmt).write(separate_coincident_vertices(mesh))
 
 
 def _output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
-    parent = os.path.dirname(os.path.abspath(path))
-    code = exc.errno
-    if code in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
-        why = f"no space left on the device of {parent}"
-    elif code == errno.EFBIG:
-        why = "file too large (file system or process limit)"
-    elif code in (errno.EACCES, errno.EPERM):
-        why = f"permission denied: cannot write in {parent}"
-    elif code == errno.EROFS:
-        why = f"{parent} is on a read-only file system"
-    elif code == errno.ENOENT and os.path.isdir(parent):  # e.g. /proc: no new files there
-        why = f"cannot create files in {parent}"
-    elif code == errno.ENOENT:
-        why = f"directory {parent} does not exist"
-    elif code == errno.ENOTDIR:
-        why = f"{parent} is not a directory"
-    elif code == errno.EISDIR:
-        why = "is a directory"
-    else:
-        why = f"cannot write: {exc.strerror or exc}"
-    return OutputError(f"{path}: {why}")
+    return output.output_error(path, exc, "mesh")
 
 
 def write_mesh_atomic(mesh: Mesh, path: str | os.PathLike, fmt: str | None = None, force: bool = False) -> int:
-    """Write the mesh to ``path`` atomically; returns the number of bytes written.
+    """Write the mesh to ``path`` atomically (:mod:`disn_cli.output`); returns the number of
+    bytes written.
 
-    The data goes to a hidden temporary file ``.<name>.<random>.tmp`` in the same directory,
-    is fsync'ed and renamed over ``path``: readers see the old file or the complete new one,
-    never a partial one, and the temporary file is removed on any failure (KeyboardInterrupt
-    included).  ``fmt`` defaults to the path's extension.  Raises :class:`OutputError` when
-    ``path`` exists and ``force`` is false, or when the directory is missing or unwritable or
-    the disk is full.  With ``force`` an existing file (or symlink, which is replaced itself)
-    is overwritten; new files get the usual permissions (0666 minus the umask).
+    ``fmt`` defaults to the path's extension.  Raises :class:`OutputError` when ``path`` exists
+    and ``force`` is false, or when the directory is missing or unwritable or the disk is full.
+    With ``force`` an existing file (or symlink, which is replaced itself) is overwritten; new
+    files get the usual permissions (0666 minus the umask).
     """
+    return stage_mesh(None, mesh, path, fmt, force)
+
+
+def _coincident(vertices: np.ndarray, decimals: int) -> np.ndarray:
+    """(V,) bool: vertices whose coordinates, rounded to ``decimals`` digits, equal another's."""
+    q = np.round(vertices.astype(np.float64) * 10.0**decimals).astype(np.int64)
+    order = np.lexsort((q[:, 2], q[:, 1], q[:, 0]))
+    sq = q[order]
+    same = (sq[1:] == sq[:-1]).all(axis=1)
+    dup_sorted = np.zeros(len(q), bool)
+    dup_sorted[1:] |= same
+    dup_sorted[:-1] |= same
+    out = np.zeros(len(q), bool)
+    out[order] = dup_sorted
+    return out
+
+
+def separate_coincident_vertices(mesh: Mesh) -> Mesh:
+    """The mesh with distinct vertices that share a position (a marching-cubes node exactly on
+    or a hair from the level) moved apart: each one steps a few written digits towards the
+    centre of its own neighbours.  Loaders that merge equal positions (trimesh's default
+    ``process=True``, every STL reader) would otherwise join them into a non-manifold vertex.
+    Checked at the text writers' precision and at trimesh's merge precision (8 digits)."""
+    if mesh.n_vertices == 0:
+        return mesh
+    text = _coordinate_decimals(mesh.vertices)
+    checks = sorted({min(text, 8), 8})
+    vertices = mesh.vertices
+    for _ in range(3):
+        dup = np.zeros(len(vertices), bool)
+        for d in checks:
+            dup |= _coincident(vertices, d)
+        if not dup.any():
+            return mesh if vertices is mesh.vertices else Mesh(vertices, mesh.faces, mesh.vertex_colors)
+        v = vertices.astype(np.float64)
+        faces = mesh.faces
+        total = np.zeros_like(v)
+        count = np.zeros(len(v))
+        for a, b in ((0, 1), (1, 2), (2, 0), (1, 0), (2, 1), (0, 2)):
+            np.add.at(total, faces[:, a], v[faces[:, b]])
+            np.add.at(count, faces[:, a], 1.0)
+        idx = np.flatnonzero(dup & (count > 0))
+        towards = total[idx] / count[idx, None] - v[idx]
+        length = np.linalg.norm(towards, axis=1, keepdims=True)
+        step = 4.0 * 10.0 ** -min(checks)
+        move = np.divide(towards, length, out=np.zeros_like(towards), where=length > 0)
+        v[idx] += move * np.minimum(step, 0.25 * length)
+        vertices = v.astype(np.float32)
+    return Mesh(vertices, mesh.faces, mesh.vertex_colors)
+
+
+def stage_mesh(commit, mesh: Mesh, path: str | os.PathLike, fmt: str | None = None, force: bool = False) -> int:
+    """Serialise the mesh and stage it in ``commit`` (an :class:`output.Commit`; None: write it
+    at once).  Checks the destination before the (possibly long) serialisation."""
     path_str = os.fspath(path)
     exporter = _exporter(fmt) if fmt is not None else EXPORTERS[format_from_path(path_str)]
     if os.path.isdir(path_str):
         raise OutputError(f"{path_str}: is a directory")
     if not force and os.path.lexists(path_str):
         raise OutputError(f"{path_str}: already exists; pass --force to overwrite")
-
-    data = exporter.write(mesh)
-
-    directory, name = os.path.split(os.path.abspath(path_str))
-    tmp = None
-    try:
-        for _ in range(100):
-            candidate = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
-            try:
-                fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            except FileExistsError:
-                continue
-            tmp = candidate
-            break
-        else:
-            raise OutputError(f"{path_str}: cannot create a temporary file in {directory}")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        if force:
-            os.replace(tmp, path_str)
-        else:
-            _publish_no_clobber(tmp, path_str)
-        tmp = None
-    except OSError as exc:
-        raise _output_error(path_str, exc) from exc
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-    _fsync_dir(directory)
-    return len(data)
-
-
-def _publish_no_clobber(tmp: str, path: str) -> None:
-    """Rename tmp to path unless path exists (atomically where the file system has links)."""
-    try:
-        os.link(tmp, path)
-    except FileExistsError:
-        raise OutputError(f"{path}: already exists; pass --force to overwrite") from None
-    except OSError:  # no hard links here (e.g. FAT, some network file systems)
-        if os.path.lexists(path):
-            raise OutputError(f"{path}: already exists; pass --force to overwrite") from None
-        os.replace(tmp, path)
-        return
-    try:
-        os.unlink(tmp)
-    except OSError:  # the output is complete; a stray hard link is all that is left
-        pass
-
-
-def _fsync_dir(directory: str) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+    data = exporter.write(separate_coincident_vertices(mesh))
+    if commit is None:
+        return output.write_atomic(path_str, data, "mesh", force)
+    return commit.add(path_str, data, "mesh", force)

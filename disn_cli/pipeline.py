@@ -8,7 +8,9 @@ time of each (load, preprocess, pose, encoder, octree, marching_cubes, cleanup, 
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,8 +67,25 @@ class Options:
             raise UsageError(f"--level {self.level}: must be in (-0.5, 0.5) object units")
         if self.faces is not None and self.faces < 4:
             raise UsageError(f"--faces {self.faces}: must be at least 4")
-        if not self.scale > 0:
-            raise UsageError(f"--scale {self.scale}: must be positive")
+        if not (math.isfinite(self.scale) and self.scale > 0):
+            raise UsageError(f"--scale {self.scale}: must be a positive number")
+        if self.scale * cv.GRID_HALF_EXTENT > mesh.MAX_COORDINATE:
+            raise UsageError(
+                f"--scale {self.scale:g}: puts vertices up to {self.scale * cv.GRID_HALF_EXTENT:.3g} units out; "
+                f"at most {mesh.MAX_COORDINATE / cv.GRID_HALF_EXTENT:.3g}"
+            )
+        if self.faces is not None and importlib.util.find_spec("fast_simplification") is None:
+            raise UsageError("--faces needs the optional package fast-simplification: pip install 'disn[simplify]'")
+        if not self.dense:
+            coarsest = octree.level_resolutions(self.resolution, self.base_resolution)[0]
+            if coarsest >= 2 * self.base_resolution:
+                step = 2 ** max(0, int(math.floor(math.log2(self.resolution / self.base_resolution))))
+                near = max(self.base_resolution, int(round(self.resolution / step)) * step)
+                raise UsageError(
+                    f"--resolution {self.resolution}: the octree halves it down to --base-resolution "
+                    f"{self.base_resolution}, which {self.resolution} does not allow (it would evaluate a dense "
+                    f"{coarsest}^3 grid); use {near}, or pass --dense"
+                )
         if not 0 <= self.min_component_ratio <= 1:
             raise UsageError(f"--min-part-ratio {self.min_component_ratio}: must be in [0, 1]")
 
@@ -79,6 +98,7 @@ class Prepared:
     model_rgb: np.ndarray  # (S, S, 3) float32 [0, 1], on the training background
     model_mask: np.ndarray  # (S, S) float32
     framing: image.Framing
+    warnings: list[str] = field(default_factory=list)  # doubtful but usable input
 
 
 @dataclass
@@ -92,6 +112,7 @@ class Result:
     dense_evaluations: int
     seconds: dict = field(default_factory=dict)
     prepared: Prepared | None = None
+    warnings: list[str] = field(default_factory=list)
 
     def camera_json(self) -> dict:
         params = camera.look_at_params(self.RT, cv.VIEW_SCALE)
@@ -117,13 +138,88 @@ def prepare(source, name: str, options: Options, size_px: int, seconds: dict | N
     mask = None
     if options.mask_path is not None:
         mask = image.load_mask(options.mask_path, loaded.shape)
+    estimated = mask is None and not (loaded.alpha is not None and (loaded.alpha < 0.5).any())
     mask = image.foreground_mask(loaded, mask)
+    warnings = image.judge_estimated_mask(loaded, mask) if estimated else []
+    h, w = loaded.shape
+    if max(h, w) < size_px:
+        warnings.append(
+            f"{loaded.name}: image is {w}x{h} px, smaller than the model's {size_px} px input; "
+            "the reconstruction sees little detail"
+        )
     ratio = None if options.camera_path is not None else options.foreground_ratio
     rgb, model_mask, framing = image.prepare_model_input(loaded, mask, ratio, size_px)
     if seconds is not None:
         seconds["load"] = t_loaded - t
         seconds["preprocess"] = time.perf_counter() - t_loaded
-    return Prepared(name, rgb, model_mask, framing)
+    return Prepared(name, rgb, model_mask, framing, warnings)
+
+
+#: Largest camera file read (a JSON K/RT or one metadata row is well under a kilobyte).
+MAX_CAMERA_BYTES = 1 << 20
+_NOT_A_CAMERA = (
+    "not a camera file (expected JSON with K 3x3 and RT 3x4, or a 3D-R2N2 row 'azimuth elevation inplane ratio')"
+)
+
+
+def _camera_text(path: Path) -> str:
+    """The camera file's text: UTF-8, or UTF-8/16/32 with a byte-order mark."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise InputError(f"{p}: --camera is a folder; give a camera file")
+        if not p.exists():
+            raise InputError(f"{p}: --camera file not found")
+        if not p.is_file():
+            raise InputError(f"{p}: --camera is not a regular file; give a camera file")
+        if p.stat().st_size > MAX_CAMERA_BYTES:
+            raise InputError(f"{p}: too large for a camera file (more than {MAX_CAMERA_BYTES >> 10} KiB)")
+        data = p.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read camera file ({exc.strerror or exc})") from None
+    boms = (
+        (b"\xff\xfe\x00\x00", "utf-32"),
+        (b"\x00\x00\xfe\xff", "utf-32"),
+        (b"\xef\xbb\xbf", "utf-8-sig"),
+        (b"\xff\xfe", "utf-16"),
+        (b"\xfe\xff", "utf-16"),
+    )
+    codec = next((c for bom, c in boms if data.startswith(bom)), "utf-8")
+    try:
+        text = data.decode(codec).strip()
+    except UnicodeDecodeError:
+        raise InputError(f"{p}: {_NOT_A_CAMERA}") from None
+    if not text:
+        raise InputError(f"{p}: camera file is empty; {_NOT_A_CAMERA[4:]}")
+    return text
+
+
+def parse_camera_file(path: Path) -> tuple[np.ndarray, np.ndarray] | tuple[float, ...]:
+    """(K, RT) of a JSON camera file, or the 4 numbers of a 3D-R2N2 row; checked
+    (:func:`camera.camera_problem`).  Raises InputError."""
+    text = _camera_text(path)
+    try:
+        if text.startswith("{"):
+            data = json.loads(text)
+            K = np.asarray(data["K"], dtype=np.float64).reshape(3, 3)
+            RT = np.asarray(data["RT"], dtype=np.float64).reshape(3, 4)
+            parsed = (K, RT)
+        else:
+            row = tuple(float(x) for x in text.splitlines()[0].split()[:4])
+            if len(row) < 4:
+                raise ValueError
+            if not all(math.isfinite(x) for x in row):
+                raise InputError(f"{path}: camera has non-finite values")
+            K, RT = camera.from_r2n2(*row, object_scale=cv.VIEW_SCALE)
+            parsed = row
+    except RecursionError:
+        raise InputError(f"{path}: {_NOT_A_CAMERA} (nested too deeply)") from None
+    except (ValueError, KeyError, TypeError, IndexError, OverflowError):
+        raise InputError(f"{path}: {_NOT_A_CAMERA}") from None
+    problem = camera.camera_problem(K, RT)
+    if problem is not None:
+        raise InputError(f"{path}: {problem}; check the camera file")
+    return parsed
 
 
 def read_camera_file(path: Path, framing: image.Framing, size_px: int) -> tuple[np.ndarray, np.ndarray]:
@@ -131,31 +227,15 @@ def read_camera_file(path: Path, framing: image.Framing, size_px: int) -> tuple[
     project's object frame, or a 3D-R2N2 metadata row "azimuth elevation inplane ratio [...]"
     (for a view of a normalised object, conventions.VIEW_SCALE).  Returns (K, RT) for the model
     image (the framing's pad/resize applied to K)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read camera file ({exc.__class__.__name__})") from None
-    try:
-        if text.startswith("{"):
-            data = json.loads(text)
-            K = np.asarray(data["K"], dtype=np.float64).reshape(3, 3)
-            RT = np.asarray(data["RT"], dtype=np.float64).reshape(3, 4)
-        else:
-            row = [float(x) for x in text.splitlines()[0].split()[:4]]
-            if len(row) < 4:
-                raise ValueError
-            h, w = framing.source_shape
-            K, RT = camera.from_r2n2(*row, image_size=max(h, w), object_scale=cv.VIEW_SCALE)
-            # from_r2n2 centres the principal point on a square image of the longer side;
-            # move it to this image's centre
-            K[0, 2], K[1, 2] = w / 2.0, h / 2.0
-    except (ValueError, KeyError, TypeError):
-        raise InputError(
-            f"{path}: not a camera file (expected JSON with K 3x3 and RT 3x4, "
-            "or a 3D-R2N2 row 'azimuth elevation inplane ratio')"
-        ) from None
-    if not (np.isfinite(K).all() and np.isfinite(RT).all()):
-        raise InputError(f"{path}: camera has non-finite values")
+    parsed = parse_camera_file(path)
+    if len(parsed) == 2:
+        K, RT = parsed
+    else:
+        h, w = framing.source_shape
+        K, RT = camera.from_r2n2(*parsed, image_size=max(h, w), object_scale=cv.VIEW_SCALE)
+        # from_r2n2 centres the principal point on a square image of the longer side;
+        # move it to this image's centre
+        K[0, 2], K[1, 2] = w / 2.0, h / 2.0
     # original pixel = model pixel * scale + offset  =>  model = (original - offset) / scale
     to_model = np.array(
         [
@@ -227,7 +307,18 @@ def reconstruct_prepared(
     if options.scale != 1.0:
         surface = mesh.scaled(surface, options.scale)
     seconds["colors"] = time.perf_counter() - t
-    return Result(prepared.name, surface, K, RT, source, stats.evaluated_points, stats.dense_points, seconds, prepared)
+    return Result(
+        prepared.name,
+        surface,
+        K,
+        RT,
+        source,
+        stats.evaluated_points,
+        stats.dense_points,
+        seconds,
+        prepared,
+        list(prepared.warnings),
+    )
 
 
 def reconstruct(model: Model, source, name: str, options: Options, progress=None) -> Result:

@@ -1,6 +1,7 @@
-"""A picture of a reconstruction: the model's input beside the mesh seen from the estimated
-camera and from two other sides.  numpy + pillow only (a z-buffered point-splat renderer: dense
-surface samples are splatted with depth test and Lambert shading), so it needs no extra.
+"""A picture of a reconstruction: the model's input beside the mesh seen from its camera
+(estimated, or given with ``--camera``) and from two other sides.  numpy + pillow only (a
+z-buffered point-splat renderer: dense surface samples are splatted with depth test and Lambert
+shading), so it needs no extra.
 """
 
 from __future__ import annotations
@@ -69,8 +70,13 @@ def render_mesh(
     return (img.reshape(size_px, size_px, 3) * 255).round().astype(np.uint8)
 
 
-def write_preview(result, path) -> None:
-    """PNG: [model input | mesh from the estimated camera | two other views]."""
+#: The second panel's label per ``Result.camera_source``.
+CAMERA_LABELS = {"estimated": "estimated camera", "file": "given camera", "given": "given camera"}
+
+
+def preview_picture(result) -> Image.Image:
+    """[model input | mesh from the reconstruction's camera | two other views]; the second
+    panel says whether that camera was estimated or given (``--camera``)."""
     m = result.mesh
     size = PANEL_PX
     scale_k = size / result.prepared.model_rgb.shape[0]
@@ -88,9 +94,22 @@ def write_preview(result, path) -> None:
         panels.append(Image.fromarray(render_mesh(verts, m.faces, K2, RT2, size, m.vertex_colors)))
     sheet = Image.new("RGB", (size * len(panels), size + 18), "white")
     draw = ImageDraw.Draw(sheet)
-    for i, (p, label) in enumerate(zip(panels, ("input", "estimated camera", "side", "back"))):
+    labels = ("input", CAMERA_LABELS.get(result.camera_source, "camera"), "side", "back")
+    for i, (p, label) in enumerate(zip(panels, labels)):
         sheet.paste(p, (i * size, 18))
         draw.text((i * size + 4, 3), label, fill="black")
-    from disn_cli.image import write_png_atomic
+    return sheet
 
-    write_png_atomic(sheet, path, "preview")
+
+def preview_bytes(result) -> bytes:
+    """The preview picture as PNG bytes."""
+    from disn_cli.output import png_bytes
+
+    return png_bytes(preview_picture(result))
+
+
+def write_preview(result, path, force: bool = True) -> None:
+    """Write the preview PNG atomically (:mod:`disn_cli.output`)."""
+    from disn_cli.output import write_atomic
+
+    write_atomic(path, preview_bytes(result), "preview", force=force)

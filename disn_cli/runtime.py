@@ -223,6 +223,26 @@ class Model:
                     f"{self.directory / self.files[role]}: unexpected inputs {sorted(names)}; "
                     "not a disn model (re-export it)"
                 )
+        # each file must be what its role needs: a pose file swapped with the image part (both
+        # take an image) would otherwise load and give nonsense
+        for role, session in self.sessions.items():
+            declared = session.get_modelmeta().custom_metadata_map.get("role")
+            outputs = [o.name for o in session.get_outputs()]
+            if declared is not None and declared != role:
+                raise ModelError(
+                    f"{self.directory / self.files[role]}: declares the role {declared!r}, not {role!r}; "
+                    "the model files are mixed up (re-export the model)"
+                )
+            ok = {
+                "pose": outputs == ["RT"],
+                "sdf_image": bool(outputs) and outputs[0] == "global_term",
+                "sdf_points": len(outputs) == 1,
+            }[role]
+            if not ok:
+                raise ModelError(
+                    f"{self.directory / self.files[role]}: unexpected outputs {outputs} for {role}; "
+                    "the model files are mixed up (re-export the model)"
+                )
         self._point_inputs = [i.name for i in self.sessions["sdf_points"].get_inputs()]
 
     @staticmethod

@@ -840,12 +840,12 @@ def test_preview(disn, models, images, tmp_path):
             "--resolution",
             32,
             "--preview",
-            tmp_path / "nodir" / "p.png",
+            tmp_path / "mesh.ply" / "p.png",  # under a file: no folder can be made there
         ),
         4,
     )
     assert "p.png" in msg
-    assert all_files(tmp_path) == ["mesh.ply", "preview.png"]
+    assert all_files(tmp_path) == ["mesh.ply", "preview.png"]  # refused before any work: no m2.ply
 
 
 def test_camera_file(disn, models, images, tmp_path):

@@ -455,13 +455,11 @@ def test_hostile_folder_run_continues_and_reports(disn_models, tmp_path):
     for name, code in expected_bad.items():
         assert recs[name]["status"] == "failed" and recs[name]["exit_code"] == code, recs[name]
         assert sum(shown(name) in ln for ln in bad_lines) == 1, (name, bad_lines)
-    # the summary: counts, then one 'failed' line per bad input, names shown verbatim
+    # the summary: counts only; each failure was reported once, on its own error line
     assert "disn reconstruct" in err
     assert f"{len(expected_good)} │" in err and f"{len(expected_bad)} │" in err
-    failed_lines = [ln for ln in err.splitlines() if ln.startswith("failed ")]
-    assert len(failed_lines) == len(expected_bad), failed_lines
     for name in expected_bad:
-        assert sum(shown(name) in ln for ln in failed_lines) == 1, (name, failed_lines)
+        assert err.count(shown(name)) == 1, (name, err)
     # exactly the good ones written, complete, nothing else (no temp file, no partial mesh)
     written = all_files(out)
     assert written == sorted(str(Path(n).with_suffix(".ply").as_posix()) for n in expected_good)

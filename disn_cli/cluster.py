@@ -23,6 +23,7 @@ Ray is imported inside the command only: ``disn --help`` and ``disn reconstruct`
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -416,6 +417,7 @@ class BatchWorker:
             "faces": result.mesh.n_faces,
             "bytes": written,
             "camera": result.camera_json(),
+            "warnings": list(result.warnings),
             "model_version": self.model_version,
         }
 
@@ -443,7 +445,7 @@ def _failed_row(name: str, output: str, error: str, exit_code: int, model_versio
 
 # --- the results table ---------------------------------------------------------------------------
 
-#: Parquet columns (camera and stage_seconds as JSON text: their keys differ between rows).
+#: Parquet columns (camera, stage_seconds and warnings as JSON text: their keys differ between rows).
 _PARQUET_COLUMNS = (
     ("input", "string"),
     ("output", "string"),
@@ -461,6 +463,7 @@ _PARQUET_COLUMNS = (
     ("model_version", "string"),
     ("camera", "string"),
     ("stage_seconds", "string"),
+    ("warnings", "string"),
 )
 
 
@@ -546,7 +549,7 @@ class ResultsTable:
         if kept:
             return
         if self._journal is not None:
-            self._journal.write(json.dumps(row) + "\n")
+            self._journal.write(json_line(row) + "\n")
             self._journal.flush()
         elif self._dirty_since is None:
             self._dirty_since = time.monotonic()
@@ -581,7 +584,22 @@ class ResultsTable:
 
 
 def _jsonl(rows) -> bytes:
-    return "".join(json.dumps(r) + "\n" for r in rows).encode("utf-8")
+    return "".join(json_line(r) + "\n" for r in rows).encode("utf-8")
+
+
+def json_line(value) -> str:
+    """Strict JSON, as ``reconstruct --json`` writes it: non-finite numbers become null."""
+    return json.dumps(_finite(value), allow_nan=False)
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
 
 
 def _parquet_bytes(rows: list[dict]) -> bytes | None:
@@ -592,10 +610,12 @@ def _parquet_bytes(rows: list[dict]) -> bytes | None:
         return None
     schema = pa.schema([(name, getattr(pa, kind)()) for name, kind in _PARQUET_COLUMNS])
     columns = {}
-    for name, _ in _PARQUET_COLUMNS:
+    for name, kind in _PARQUET_COLUMNS:
         values = [r.get(name) for r in rows]
-        if name in ("camera", "stage_seconds"):
-            values = [None if v is None else json.dumps(v) for v in values]
+        if name in ("camera", "stage_seconds", "warnings"):
+            values = [None if v is None else json_line(v) for v in values]
+        elif kind == "float64":
+            values = [v if isinstance(v, (int, float)) and math.isfinite(v) else None for v in values]
         columns[name] = values
     table = pa.table(columns, schema=schema)
     sink = pa.BufferOutputStream()
@@ -700,6 +720,11 @@ class _Progress:
     def error(self, message: str) -> None:
         self.clear()
         _error_line(message)
+
+    def warning(self, message: str) -> None:
+        self.clear()
+        sys.stderr.write(f"disn: warning: {_one_line(message)}\n")
+        sys.stderr.flush()
 
 
 def _lock_output(folder: str):
@@ -1062,8 +1087,10 @@ def batch(
         table.record(kept or row)
         if row["status"] == "failed":
             progress.error(row["error"])
+        for warning in row.get("warnings") or ():
+            progress.warning(warning)
         if as_json:
-            sys.stdout.write(json.dumps(row) + "\n")
+            sys.stdout.write(json_line(row) + "\n")
             sys.stdout.flush()
 
     existing = _existing_outputs(jobs, output)

@@ -213,6 +213,7 @@ def test_batch_on_two_node_cluster(full_run, photo_folder, tmp_path):
         assert r["vertices"] > 0 and r["faces"] > 0 and r["model_version"] == "0.4.1"
         assert set(r["camera"]) >= {"K", "RT", "azimuth_deg", "elevation_deg"}
         assert {"load", "encoder", "octree", "write"} <= set(r["stage_seconds"])
+        assert isinstance(r["warnings"], list)
     assert (out / "sub" / "img_26.obj").is_file()  # the folder tree is mirrored
 
     # one error line per failed input, and the summary: 3 workers over the two nodes

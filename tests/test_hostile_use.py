@@ -412,11 +412,15 @@ def test_a_deeply_nested_folder_is_walked(models, tmp_path):
         os.mkdir(deep)
     object_image().save(deep + "/x.png")
     object_image().save(src / "top.png")
-    proc = _run(models, "reconstruct", src, "-o", tmp_path / "out", "-q", timeout=TIMEOUT * 2)
+    try:
+        proc = _run(models, "reconstruct", src, "-o", tmp_path / "out", "-q", timeout=TIMEOUT * 2)
+    finally:  # rm, not shutil.rmtree, which recurses once per level (also pytest's clean-up)
+        subprocess.run(["rm", "-rf", str(src / "d"), str(tmp_path / "out" / "d")], check=False)
     err = text(proc.stderr)
     assert "Traceback" not in err and "internal error" not in err, err[-500:]
     assert proc.returncode in (0, 1), err[-500:]
     assert (tmp_path / "out" / "top.obj").is_file()
+    assert proc.returncode == 0 or "x.png" in err
     if proc.returncode == 1:  # a path over the system's limit: one documented line for that input
         assert len(error_lines(err)) == 1 and "too long" in err
 

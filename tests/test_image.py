@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import struct
-import time
 import zlib
 from pathlib import Path
 
@@ -283,13 +282,13 @@ def test_too_small(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("w,h", [(20000, 20000), (10000, 10000), (9000, 8000)])
 def test_decompression_bomb_rejected_before_decoding(tmp_path: Path, w: int, h: int) -> None:
-    # 400 MP: Pillow refuses to open it; 100 MP: Pillow only warns; 72 MP: only our limit.
+    # 400 MP: Pillow refuses to open it; 100 MP: Pillow only warns; 72 MP: only our limit.  The
+    # file holds a few bytes of pixel data: decoding it would report a truncated file, so the
+    # size message shows the header was judged before any decoding (speed: bench/, not here).
     p = tmp_path / "x.png"
     p.write_bytes(png_with_header(w, h))
     assert p.stat().st_size < 1000
-    t = time.perf_counter()
     msg = expect_error(p, f"{w}x{h} px", f"{w * h / 1e6:.0f} MP", "64 MP limit")
-    assert time.perf_counter() - t < 1.0
     assert "larger than" in msg
     assert im.is_image_file(p)
 
@@ -568,7 +567,7 @@ def test_save_image_round_trip(tmp_path: Path) -> None:
     rgba = np.concatenate([rgb, np.full((20, 30, 1), 0.5, np.float32)], axis=2)
     im.save_image(rgba, tmp_path / "in_rgba.png")
     assert file_info(tmp_path / "in_rgba.png")[0] == "RGBA"
-    with pytest.raises(OutputError, match="folder does not exist"):
+    with pytest.raises(OutputError, match="missing does not exist"):  # the mesh writer's words
         im.save_image(rgb, tmp_path / "missing" / "x.png")
 
 

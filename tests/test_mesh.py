@@ -412,7 +412,7 @@ def _reference_fixed(x: float, decimals: int) -> str:
 def test_text_numbers_match_python_formatting():
     """The word-table formatter writes exactly what str() writes for integers of one to five
     base-1000 groups (the int32 and int64 paths), and for floats the fixed point of
-    rint(|x| 10**d) (the writer's rounding, as before the word tables) for every decimals
+    rint(|x| 10**d) (the writer's rounding, computed here digit by digit) for every decimals
     count d the OBJ writer uses, whole parts below and above 100 included."""
     rng = np.random.default_rng(7)
     for top in [0, 9, 999, 1000, 10**6, 2**31 - 1, 2**31 + 5, 10**13]:
@@ -553,3 +553,20 @@ def test_unwritable_destinations(tmp_path, small_colored):
         finally:
             locked.chmod(0o700)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.obj", "file"]
+
+
+@pytest.mark.parametrize("fmt", sorted(M.EXPORTERS))
+def test_written_meshes_stay_watertight_when_a_loader_merges_vertices(tmp_path, fmt):
+    """A box whose faces lie exactly on grid nodes: marching cubes puts several distinct vertices
+    at (a float32 hair from) one position.  trimesh's default load (process=True) merges equal
+    positions, which would pinch the surface there; the writers separate them first."""
+    x = cv.grid_axis(33)
+    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
+    sdf = (np.maximum(np.maximum(np.abs(X), np.abs(Y)), np.abs(Z)) - x[24]).astype(np.float32)
+    mesh = M.extract_surface(sdf, 0.0)
+    path = tmp_path / f"box.{fmt}"
+    M.write_mesh_atomic(mesh, path)
+    merged = trimesh.load(path, force="mesh")
+    assert merged.is_watertight and merged.is_winding_consistent
+    assert len(merged.vertices) == mesh.n_vertices
+    assert abs(merged.volume - M.signed_volume(mesh)) < 1e-4 * abs(M.signed_volume(mesh))

@@ -1165,7 +1165,7 @@ def test_default_model_folder_is_validated_the_same_way(disn_models, tmp_path):
 
 
 GAPS = {
-    # faults the runtime does not turn into exit 5 yet (disn_cli/runtime.py; docs/RELIABILITY.md)
+    # metadata and interface faults that only the load-time checks of disn_cli/runtime.py catch (exit 5)
     "manifest entry not a table": lambda d: _write_manifest(
         d, {**_manifest(d), "files": {**_manifest(d)["files"], "pose.onnx": "abc"}}
     ),
@@ -1514,8 +1514,8 @@ def test_local_bound_loses_only_sub_cell_parts_on_random_unions(parts, resolutio
     """The default (local) bound is measured, not proved: on exact SDFs it may lose a part
     thinner than one fine cell (which the dense grid itself samples only where a node happens
     to fall inside it), nothing else, and it never invents inside nodes (unions of solids have
-    no voids; a void thinner than one fine cell can be filled, the mirror image of a lost part:
-    docs/PERFORMANCE.md, third session)."""
+    no voids; a void thinner than one fine cell can be filled, the mirror image of a lost part;
+    bench/bench_octree.py measures the bound's evaluations against dense)."""
     f = union_sdf(parts)
     base = min(base, resolution)
     grid, stats = octree.evaluate_grid(f, resolution, base_resolution=base, batch_points=4096, level=level)

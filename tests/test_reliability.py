@@ -730,10 +730,10 @@ def test_read_only_output_folder(disn_models, tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
-    try:
+    try:  # refused before any image is reconstructed: one line, exit 4
         msg = assert_one_error(
             disn("reconstruct", tmp_path / "in", "-o", ro, "--model", disn_models["sphere"], "--resolution", RES, "-q"),
-            1,
+            4,
         )
     finally:
         ro.chmod(0o755)

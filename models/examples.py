@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for name, category, seed, az, el, ratio, size, fmt in EXAMPLES:
-        mesh = make_shape(category, seed)
+        mesh = make_shape(category, seed, extended=False)  # the shapes the bundled examples were made of
         K, RT = camera.from_r2n2(az, el, 0.0, ratio, image_size=size, object_scale=cv.VIEW_SCALE)
         rgba = Renderer(mesh).render(K, RT, size, Lighting.default())["rgba"]
         if fmt == "png":

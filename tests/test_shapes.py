@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from disn_cli import conventions as cv
+from models import data
 from models.shapes import CATEGORIES, SYNSET_IDS, make_shape, shape_rng
 from models.shapes.materials import GLASS
+from models.shapes.registry import FIRST_EXTENDED_SEED
 
 SEEDS = (0, 1, 2, 3)
 #: More seeds for the cheap orientation rules, so that most variants of a family are hit.
@@ -176,3 +178,50 @@ def test_display_screen_faces_front(seed):
     assert glass.any()
     n = (m.face_normals[glass] * m.area_faces[glass, None]).sum(0)
     assert n[0] > 0.5 * np.linalg.norm(n)
+
+
+NEW_SUBTYPES = {
+    "chair": ("wire/", "stool/"),
+    "table": ("/hairpin", "/xbase"),
+    "lamp": ("desk/gooseneck", "table/cage"),
+    "bench": ("aframe/", "rods/"),
+}
+
+
+def _new_subtype_seeds(category: str, count: int = 6) -> list[int]:
+    found = []
+    for seed in range(FIRST_EXTENDED_SEED, FIRST_EXTENDED_SEED + 200):
+        variant = shape(category, seed).metadata["variant"]
+        if any(mark in variant for mark in NEW_SUBTYPES[category]):
+            found.append(seed)
+        if len(found) == count:
+            break
+    return found
+
+
+@pytest.mark.parametrize("category", sorted(NEW_SUBTYPES))
+def test_extended_subtypes_are_valid_solids(category):
+    seeds = _new_subtype_seeds(category)
+    assert len(seeds) == 6
+    marks = set()
+    for seed in seeds:
+        m = shape(category, seed)
+        assert m.is_watertight and m.is_volume and m.body_count == 1
+        assert abs(np.linalg.norm(m.vertices, axis=1).max() - 1.0) < 1e-6
+        assert len(np.unique(np.asarray(m.visual.face_colors)[:, :3], axis=0)) >= 2
+        assert not data.is_heldout_family(category, m.metadata["variant"])  # new sub-types are trained on
+        marks |= {mark for mark in NEW_SUBTYPES[category] if mark in m.metadata["variant"]}
+        if category != "lamp":
+            v = np.asarray(m.vertices)
+            ext = np.ptp(v, axis=0)
+            floor = v[v[:, 1] < v[:, 1].min() + 0.02]
+            assert (np.ptp(floor[:, [0, 2]], axis=0) > 0.25 * ext[[0, 2]]).all()
+    assert marks == set(NEW_SUBTYPES[category])
+
+
+@pytest.mark.parametrize("category", sorted(NEW_SUBTYPES))
+def test_seeds_below_the_extension_keep_their_shapes(category):
+    for seed in (0, 7, FIRST_EXTENDED_SEED - 1):
+        a, b = make_shape(category, seed), make_shape(category, seed, extended=False)
+        assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert make_shape("car", FIRST_EXTENDED_SEED).metadata["variant"]  # no extension: the own generator

@@ -8,7 +8,7 @@ import numpy as np
 
 from models.shapes.builder import Assembly, pick, uniform
 from models.shapes.materials import metal_rgb, plastic_rgb, shaded, wood_rgb
-from models.shapes.primitives import box, cyl, cyl_axis, rbox, rot_z, sq_post, tube
+from models.shapes.primitives import bar, box, cyl, cyl_axis, rbox, rot_z, sq_post, tube
 
 
 def build(rng, assembly: Assembly) -> str:
@@ -87,3 +87,69 @@ def build(rng, assembly: Assembly) -> str:
                 assembly.add(cyl((D * 0.35, H - 0.02, z), (D * 0.35, H + ha, z), 0.018, seg=10), sup_col)
                 assembly.add(cyl((-D * 0.3, H - 0.02, z), (-D * 0.3, H + ha, z), 0.018, seg=10), sup_col)
     return variant
+
+
+def _aframe_bench(rng, assembly: Assembly) -> str:
+    """A picnic-style bench: seat planks on A-frame legs (two crossing slanted bars at each
+    end) with a bearer and a stretcher."""
+    L, D, H = uniform(rng, 1.4, 2.2), uniform(rng, 0.3, 0.5), uniform(rng, 0.4, 0.5)
+    wood = wood_rgb(rng)
+    leg_col = shaded(wood, uniform(rng, 0.6, 0.85)) if rng.random() < 0.6 else metal_rgb(rng)
+    t = uniform(rng, 0.03, 0.05)
+    planks = int(rng.integers(1, 4))
+    gap = uniform(rng, 0.01, 0.03)
+    pw = (D - gap * (planks - 1)) / planks
+    for i in range(planks):
+        assembly.add(box((-D / 2 + pw / 2 + i * (pw + gap), H - t / 2, 0), (pw, t, L)), wood)
+    w = uniform(rng, 0.035, 0.06)
+    spread = uniform(rng, 0.5, 0.8) * D
+    inset = uniform(rng, 0.1, 0.3)
+    for sz in (-1, 1):
+        z = sz * (L / 2 - inset)
+        assembly.add(box((0, H - t - 0.02, z), (D * 0.95, 0.045, w)), leg_col)
+        for sx in (-1, 1):
+            assembly.add(bar((sx * spread, 0.0, z), (-sx * D * 0.3, H - t, z), w, w), leg_col)
+    y = (H - t) * spread / (spread + 0.3 * D)  # where the bars of each A cross
+    assembly.add(bar((0, y, -(L / 2 - inset)), (0, y, L / 2 - inset), w * 0.8), leg_col)
+    return f"aframe/{'slats' if planks > 1 else 'solid'}"
+
+
+def _rod_bench(rng, assembly: Assembly) -> str:
+    """A bench of thin metal rods: U-shaped rod legs under a slatted or solid seat, a rod rail
+    under the seat, sometimes a rod back."""
+    L, D, H = uniform(rng, 1.3, 2.0), uniform(rng, 0.35, 0.55), uniform(rng, 0.42, 0.5)
+    metal = metal_rgb(rng)
+    seat_col = wood_rgb(rng) if rng.random() < 0.7 else plastic_rgb(rng)
+    r = uniform(rng, 0.011, 0.018)
+    t = uniform(rng, 0.025, 0.045)
+    slatted = rng.random() < 0.6
+    if slatted:
+        n = int(rng.integers(3, 7))
+        sw = D / n * 0.8
+        for i in range(n):
+            assembly.add(box((-D / 2 + D / n * (i + 0.5), H - t / 2, 0), (sw, t, L)), seat_col)
+    else:
+        assembly.add(rbox((0, H - t / 2, 0), (D, t, L), 0.02), seat_col)
+    zs = [sz * (L / 2 - uniform(rng, 0.05, 0.2)) for sz in (-1, 1)]
+    for z in zs:  # a U of rod under each end, its top on a rail under the seat
+        pts = [(D / 2 - 0.03, H - t, z), (D / 2 - 0.03, r, z), (-D / 2 + 0.03, r, z), (-D / 2 + 0.03, H - t, z)]
+        assembly.add(tube(pts, r * 1.2, 10), metal)
+        assembly.add(cyl((-D / 2, H - t - r * 0.5, z), (D / 2, H - t - r * 0.5, z), r, seg=8), metal)
+    variant = f"rods/{'slats' if slatted else 'solid'}"
+    if rng.random() < 0.5:  # a back: two posts on the legs' rear corners and rods between them
+        hb = uniform(rng, 0.25, 0.45)
+        for z in zs:
+            assembly.add(cyl((-D / 2 + 0.03, H - t, z), (-D / 2 - 0.05, H + hb, z), r, seg=8), metal)
+        for f in np.linspace(0.4, 1.0, int(rng.integers(2, 5))):
+            x, y = -D / 2 + 0.03 - 0.08 * f, H - t + (hb + t) * f
+            assembly.add(cyl((x, y, zs[0]), (x, y, zs[1]), r, seg=8), metal)
+        variant += "/back"
+    return variant
+
+
+def build_extended(rng, assembly: Assembly) -> str:
+    """Seeds from FIRST_EXTENDED_SEED on: sometimes an A-frame or a rod bench, else :func:`build`."""
+    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
+    if rng.random() < 0.35:
+        return pick(rng, [_aframe_bench, _rod_bench])(rng, assembly)
+    return build(rng, assembly)

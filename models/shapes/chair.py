@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from models.shapes.builder import Assembly, pick, uniform
-from models.shapes.materials import DARK, RGB, RUBBER, fabric_rgb, metal_rgb, plastic_rgb, wood_rgb
+from models.shapes.materials import DARK, RGB, RUBBER, fabric_rgb, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.parts import splayed_legs
 from models.shapes.primitives import (
     Manifold,
@@ -21,6 +21,7 @@ from models.shapes.primitives import (
     rrect,
     softbox,
     sphere,
+    torus,
     tube,
     vec,
 )
@@ -261,3 +262,100 @@ def build(rng, assembly: Assembly) -> str:
     if rng.random() < 0.35:  # arm rests
         _arm_rests(rng, assembly, D, H, W, leg_col, seat_col, t, tilt, upholstered, x0)
     return f"{base}/{kind}"
+
+
+def _rod_rectangle(assembly: Assembly, corners, r: float, col) -> None:
+    """A closed loop of rods of radius r through four corners (3,), with a ball at each corner."""
+    for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+        assembly.add(cyl(a, b, r, seg=10), col)
+    for c in corners:
+        assembly.add(sphere(c, r, 10), col)
+
+
+def _wire_chair(rng, assembly: Assembly) -> str:
+    """A chair of thin round rods (0.022-0.036 thick): seat and back rims filled with a rod grid
+    or parallel rods, four splayed rod legs with cross braces, sometimes a thin seat pad."""
+    rod_col = metal_rgb(rng) if rng.random() < 0.7 else plastic_rgb(rng)
+    r = uniform(rng, 0.011, 0.018)
+    W, D, H = uniform(rng, 0.8, 1.05), uniform(rng, 0.75, 1.0), uniform(rng, 0.8, 1.0)
+    pattern = pick(rng, ["grid", "rods"])
+    step = uniform(rng, 0.06, 0.13)
+    seat = [vec((D / 2, H, W / 2)), vec((-D / 2, H, W / 2)), vec((-D / 2, H, -W / 2)), vec((D / 2, H, -W / 2))]
+    _rod_rectangle(assembly, seat, r, rod_col)
+    for z in np.arange(-W / 2 + step, W / 2 - step / 2, step):  # rods front to back
+        assembly.add(cyl((-D / 2, H, z), (D / 2, H, z), r * 0.8, seg=8), rod_col)
+    if pattern == "grid":
+        for x in np.arange(-D / 2 + step, D / 2 - step / 2, step):
+            assembly.add(cyl((x, H, -W / 2), (x, H, W / 2), r * 0.8, seg=8), rod_col)
+    hb, tilt = uniform(rng, 0.6, 1.0), uniform(rng, 0.05, 0.25)
+    top_w = W / 2 * uniform(rng, 0.75, 1.0)
+    back = [vec((-D / 2, H, W / 2)), vec((-D / 2 - tilt, H + hb, top_w)), vec((-D / 2 - tilt, H + hb, -top_w))]
+    back.append(vec((-D / 2, H, -W / 2)))
+    _rod_rectangle(assembly, back, r, rod_col)
+    for f in np.arange(step, 1.0, step / max(hb, 0.3))[:12]:  # rods across the back, bottom to top
+        y = H + f * hb
+        half = W / 2 + (top_w - W / 2) * f
+        assembly.add(cyl((-D / 2 - tilt * f, y, -half), (-D / 2 - tilt * f, y, half), r * 0.8, seg=8), rod_col)
+    splay = uniform(rng, 0.0, 0.12)
+    leg_col = shaded(rod_col, uniform(rng, 0.6, 0.85))
+    mids = {}
+    for sx in (-1, 1):  # legs from the seat rim's corners
+        for sz in (-1, 1):
+            top = vec((sx * D / 2, H, sz * W / 2))
+            foot = top * (1 + splay, 0, 1 + splay)
+            assembly.add(cyl(foot, top, r * 1.2, seg=10), leg_col)
+            mids[(sx, sz)] = (foot + top) / 2
+    if rng.random() < 0.7:  # a brace between the front and back leg of each side, at mid height
+        for sz in (-1, 1):
+            assembly.add(cyl(mids[(-1, sz)], mids[(1, sz)], r, seg=8), rod_col)
+    if rng.random() < 0.4:
+        pad = uniform(rng, 0.02, 0.04)
+        assembly.add(
+            softbox((0, H + r * 0.5 + pad / 2, 0), (D * 0.85, pad, W * 0.85), pad / 2 - 0.002), fabric_rgb(rng)
+        )
+    return f"wire/{pattern}"
+
+
+def _stool(rng, assembly: Assembly) -> str:
+    """A stool: a round or square seat on three or four splayed legs with a footrest ring, a
+    bar stool or a low one, sometimes with a low back on two rods."""
+    legs = int(pick(rng, [3, 4]))
+    leg_col = metal_rgb(rng) if rng.random() < 0.5 else wood_rgb(rng)
+    seat_col = wood_rgb(rng) if rng.random() < 0.5 else fabric_rgb(rng)
+    R = uniform(rng, 0.25, 0.38)
+    H = uniform(rng, 0.9, 1.5) if rng.random() < 0.6 else uniform(rng, 0.45, 0.7)
+    t = uniform(rng, 0.04, 0.09)
+    if rng.random() < 0.6:
+        assembly.add(cyl((0, H - t, 0), (0, H, 0), R, R * uniform(rng, 0.9, 1.0), seg=40), seat_col)
+    else:
+        assembly.add(rbox((0, H - t / 2, 0), (2 * R, t, 2 * R), uniform(rng, 0.02, 0.1)), seat_col)
+    lt = uniform(rng, 0.022, 0.05)
+    splay = uniform(rng, 0.1, 0.3)
+    phase = uniform(rng, 0, 2 * np.pi)
+    tops, feet = [], []
+    for i in range(legs):
+        a = phase + 2 * np.pi * i / legs
+        d = np.array([np.cos(a), 0.0, np.sin(a)])
+        tops.append(d * R * 0.7 + (0, H - t + 0.01, 0))
+        feet.append(d * R * (0.7 + splay * H))
+        assembly.add(cyl(feet[-1], tops[-1], lt / 2, seg=12), leg_col)
+    y_ring = H * uniform(rng, 0.25, 0.4)
+    f = y_ring / (H - t)
+    ring_r = R * (0.7 + splay * H * (1 - f))
+    assembly.add(torus((0, y_ring, 0), ring_r, uniform(rng, 0.01, 0.018), "y", seg=40, seg_r=8), leg_col)
+    if rng.random() < 0.3:  # a low back on two rods at -X
+        hb = uniform(rng, 0.15, 0.3)
+        for sz in (-1, 1):
+            assembly.add(
+                cyl((-R * 0.8, H - t / 2, sz * R * 0.4), (-R * 0.8, H + hb, sz * R * 0.4), 0.012, seg=8), leg_col
+            )
+        assembly.add(rbox((-R * 0.8, H + hb, 0), (0.03, 0.08, R * 1.2), 0.01, "x"), seat_col)
+    return f"stool/{legs}"
+
+
+def build_extended(rng, assembly: Assembly) -> str:
+    """Seeds from FIRST_EXTENDED_SEED on: a wire chair or a stool now and then, else :func:`build`."""
+    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
+    if rng.random() < 0.35:
+        return pick(rng, [_wire_chair, _stool])(rng, assembly)
+    return build(rng, assembly)

@@ -7,8 +7,21 @@ from __future__ import annotations
 import numpy as np
 
 from models.shapes.builder import Assembly, pick, uniform
-from models.shapes.materials import DARK, fabric_rgb, jitter, metal_rgb, plastic_rgb, wood_rgb
-from models.shapes.primitives import Vec, box, cyl, cyl_axis, rbox, revolve, rot_z, sphere, transformed, tube, vec
+from models.shapes.materials import DARK, fabric_rgb, jitter, metal_rgb, plastic_rgb, shaded, wood_rgb
+from models.shapes.primitives import (
+    Vec,
+    box,
+    cyl,
+    cyl_axis,
+    rbox,
+    revolve,
+    rot_z,
+    sphere,
+    torus,
+    transformed,
+    tube,
+    vec,
+)
 
 
 def _shade_shell(kind: str, rb: float, rt: float, h: float, t: float) -> list[tuple[float, float]]:
@@ -204,3 +217,68 @@ def build(rng, assembly: Assembly) -> str:
     if sk == "dome":
         assembly.add(cyl((0, ysh + hs - t - 0.04, 0), (0, ysh + hs + 0.02, 0), 0.03, seg=12), metal)
     return f"pendant/{sk}"
+
+
+def _gooseneck_lamp(rng, assembly: Assembly) -> str:
+    """A desk lamp whose neck is a thin flexible tube along a smooth random curve, ending in a
+    small shade that looks down and forward."""
+    metal = metal_rgb(rng)
+    shade_col = pick(rng, [metal, plastic_rgb(rng), jitter(rng, (30, 30, 32), 4)])
+    base_r = uniform(rng, 0.18, 0.3)
+    assembly.add(cyl((0, 0, 0), (0, uniform(rng, 0.04, 0.08), 0), base_r, base_r * 0.9, seg=32), shaded(metal, 0.6))
+    h = uniform(rng, 0.8, 1.4)
+    reach = uniform(rng, 0.3, 0.7)
+    wiggle = uniform(rng, -0.15, 0.15)
+    s = np.linspace(0.0, 1.0, 12)
+    pts = np.stack(
+        [reach * s**2, 0.03 + h * np.sin(s * np.pi * 0.75) / np.sin(np.pi * 0.75), wiggle * np.sin(s * np.pi)], 1
+    )
+    assembly.add(tube(pts, uniform(rng, 0.012, 0.02), 8), metal)
+    end = pts[-1]
+    rb, hs = uniform(rng, 0.08, 0.15), uniform(rng, 0.1, 0.2)
+    shade = revolve(_shade_shell("cone", rb, rb * 0.35, hs, 0.02), "y", (0, 0, 0), 32)
+    tip = rot_z(uniform(rng, 20, 50))  # the shade hangs from its narrow top end, tipped forward
+    assembly.add(transformed(shade.translate((0.0, -hs * 0.95, 0.0)), tip, end), shade_col)
+    socket = cyl((0, -hs * 0.4, 0), (0, 0.02, 0), rb * 0.35 * 0.9, seg=16)
+    assembly.add(transformed(socket, tip, end), metal)
+    assembly.add(sphere(end, 0.03, 12), metal)
+    return "desk/gooseneck"
+
+
+def _cage_lamp(rng, assembly: Assembly) -> str:
+    """A table lamp with a wire cage for a shade (rings and meridian rods around a bulb) on a
+    stem and a base."""
+    metal = metal_rgb(rng)
+    base_col = pick(rng, [metal, wood_rgb(rng), plastic_rgb(rng)])
+    base_r = uniform(rng, 0.18, 0.32)
+    assembly.add(cyl((0, 0, 0), (0, uniform(rng, 0.04, 0.1), 0), base_r, seg=32), base_col)
+    stem = uniform(rng, 0.3, 0.9)
+    assembly.add(cyl((0, 0.02, 0), (0, stem, 0), uniform(rng, 0.012, 0.025), seg=12), metal)
+    R, hc = uniform(rng, 0.2, 0.35), uniform(rng, 0.3, 0.6)
+    wire = uniform(rng, 0.009, 0.014)
+    bulge = uniform(rng, 0.0, 0.4)
+    rings = int(rng.integers(3, 6))
+    ys = np.linspace(0, hc, rings)
+    radii = R * (1 + bulge * np.sin(np.pi * ys / hc))
+    for y, r in zip(ys, radii, strict=True):
+        assembly.add(torus((0, stem + y, 0), r, wire, "y", seg=40, seg_r=6), metal)
+    meridians = int(rng.integers(4, 9))
+    for i in range(meridians):
+        a = 2 * np.pi * i / meridians
+        d = np.array([np.cos(a), 0.0, np.sin(a)])
+        pts = [d * r + (0, stem + y, 0) for y, r in zip(ys, radii, strict=True)]
+        assembly.add(tube(pts, wire, 6), metal)
+    for i in range(3):  # spokes from the stem to the bottom ring
+        a = 2 * np.pi * i / 3
+        assembly.add(cyl((0, stem, 0), (radii[0] * np.cos(a), stem, radii[0] * np.sin(a)), wire, seg=6), metal)
+    assembly.add(sphere((0, stem + hc * 0.4, 0), R * 0.35, 16), jitter(rng, (245, 240, 220), 6))
+    assembly.add(cyl((0, stem - 0.01, 0), (0, stem + hc * 0.4, 0), 0.02, seg=10), metal)
+    return "table/cage"
+
+
+def build_extended(rng, assembly: Assembly) -> str:
+    """Seeds from FIRST_EXTENDED_SEED on: sometimes a gooseneck or a wire-cage lamp, else :func:`build`."""
+    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
+    if rng.random() < 0.3:
+        return pick(rng, [_gooseneck_lamp, _cage_lamp])(rng, assembly)
+    return build(rng, assembly)

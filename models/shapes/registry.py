@@ -73,16 +73,20 @@ def shape_rng(category: str, seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(entropy))
 
 
-def make_shape(category: str, seed: int) -> trimesh.Trimesh:
+def make_shape(category: str, seed: int, extended: bool | None = None) -> trimesh.Trimesh:
     """One random watertight, coloured, normalised object of `category`, fixed by `seed`.
 
     The mesh is in the aligned frame (+Y up, front towards +X), normalised with
     :func:`disn_cli.conventions.normalize_vertices`, with uint8 RGBA ``visual.face_colors``;
     ``metadata`` holds category, synset id, seed and the family variant that was drawn.
+    ``extended``: draw from the category's extended generator (new sub-types), if it has one;
+    None: for seeds >= ``FIRST_EXTENDED_SEED``.
     """
     gen: Callable[[np.random.Generator, Assembly], str] | None = GENERATORS.get(category)
     if gen is None:
         raise ValueError(f"unknown category {category!r}; expected one of {CATEGORIES}")
+    if seed >= FIRST_EXTENDED_SEED if extended is None else extended:
+        gen = EXTENDED_GENERATORS.get(category, gen)
     assembly = Assembly()
     variant = gen(shape_rng(category, seed), assembly)
     mesh = assembly.build()
@@ -112,4 +116,17 @@ GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
     "table": table.build,
     "telephone": telephone.build,
     "watercraft": watercraft.build,
+}
+
+#: Seeds from which a category's extended generator is used: the shapes of lower seeds never
+#: change (data sets of seeds 0-199 stay valid).
+FIRST_EXTENDED_SEED = 200
+
+#: Generators that add sub-types to a category (drawn now and then, else the category's own
+#: generator), for seeds >= FIRST_EXTENDED_SEED.
+EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "bench": bench.build_extended,
+    "chair": chair.build_extended,
+    "lamp": lamp.build_extended,
+    "table": table.build_extended,
 }

@@ -9,7 +9,7 @@ import numpy as np
 from models.shapes.builder import Assembly, pick, uniform
 from models.shapes.materials import jitter, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.parts import splayed_legs
-from models.shapes.primitives import bar, box, cyl, rbox, revolve
+from models.shapes.primitives import bar, box, cyl, rbox, revolve, tube
 
 
 def _turned_profile(rng, r: float, h: float, n_beads: int) -> list[tuple[float, float]]:
@@ -176,3 +176,57 @@ def build(rng, assembly: Assembly) -> str:
     else:  # panel ends (desk style)
         variant = _panel_base(rng, assembly, Dx, Lz, leg_col, top_col, yt)
     return f"{use}/{shape}/{variant}"
+
+
+def _hairpin_legs(rng, assembly: Assembly, Dx, Lz, yt, col) -> None:
+    """Four hairpin legs: each a thin rod bent in a V from two points under the top to the floor."""
+    r = uniform(rng, 0.009, 0.014)
+    spread = uniform(rng, 0.1, 0.22)
+    inset = uniform(rng, 0.06, 0.15)
+    for sx in (-1, 1):
+        for sz in (-1, 1):
+            x, z = sx * (Dx / 2 - inset), sz * (Lz / 2 - inset)
+            foot = (x + sx * uniform(rng, 0.0, 0.05), r, z)
+            a, b = (x, yt + 0.005, z - sz * spread / 2), (x, yt + 0.005, z + sz * spread / 2)
+            assembly.add(tube([a, foot, b], r, 10), col)
+
+
+def _x_base(rng, assembly: Assembly, Dx, Lz, yt, col) -> None:
+    """Two X frames (crossed bars in the x-y plane) near the ends, joined by a stretcher."""
+    w = uniform(rng, 0.03, 0.06)
+    inset = uniform(rng, 0.1, 0.25) * Lz
+    half = Dx / 2 * uniform(rng, 0.6, 0.9)
+    for sz in (-1, 1):
+        z = sz * (Lz / 2 - inset)
+        for sx in (-1, 1):
+            assembly.add(bar((-sx * half, 0.0, z), (sx * half, yt + 0.01, z), w, w * uniform(rng, 0.6, 1.0)), col)
+    y = (yt + 0.01) / 2  # where the bars of each X cross
+    assembly.add(bar((0, y, -(Lz / 2 - inset)), (0, y, Lz / 2 - inset), w * 0.8), col)
+
+
+def build_extended(rng, assembly: Assembly) -> str:
+    """Seeds from FIRST_EXTENDED_SEED on: sometimes a table on hairpin legs or on an X base (thin
+    tops, round or rectangular), else :func:`build`."""
+    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
+    if rng.random() >= 0.35:
+        return build(rng, assembly)
+    use = pick(rng, ["dining", "coffee", "desk"])
+    shape = pick(rng, ["rect", "round"], [0.7, 0.3])
+    base = pick(rng, ["hairpin", "xbase"])
+    Lz = uniform(rng, 1.2, 2.0) if shape == "rect" else uniform(rng, 0.9, 1.4)
+    Dx = Lz * uniform(rng, 0.45, 0.7) if shape == "rect" else Lz
+    H = {"dining": uniform(rng, 0.7, 0.8), "coffee": uniform(rng, 0.32, 0.48), "desk": uniform(rng, 0.7, 0.78)}[use]
+    tt = uniform(rng, 0.02, 0.05)
+    top_col = wood_rgb(rng) if rng.random() < 0.7 else plastic_rgb(rng)
+    leg_col = metal_rgb(rng) if rng.random() < 0.8 else wood_rgb(rng)
+    yt = H - tt
+    if shape == "round":
+        assembly.add(cyl((0, yt, 0), (0, H, 0), Lz / 2, seg=64), top_col)
+        Dx = Lz = Lz * 0.72  # legs inside the disc
+    else:
+        assembly.add(rbox((0, yt + tt / 2, 0), (Dx, tt, Lz), uniform(rng, 0.0, 0.1)), top_col)
+    if base == "hairpin":
+        _hairpin_legs(rng, assembly, Dx, Lz, yt, leg_col)
+    else:
+        _x_base(rng, assembly, Dx, Lz, yt, leg_col)
+    return f"{use}/{shape}/{base}"

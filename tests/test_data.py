@@ -228,3 +228,42 @@ def test_index_rewrites_an_existing_set(tiny_dataset, tmp_path, capsys):  # noqa
     assert data_main(["index", str(root)]) == 0
     assert "table/table_00002" in json.loads((root / "splits.json").read_text())["heldout"]
     assert data_main(["index", str(tmp_path / "missing")]) == 2
+
+
+def _package_imports(package: str) -> dict[str, set[str]]:
+    """{module: modules of the same package it imports} from the source (any nesting level)."""
+    import ast
+    import importlib
+    from pathlib import Path
+
+    root = Path(importlib.import_module(package).__file__).parent
+    graph = {}
+    for path in root.glob("*.py"):
+        name = f"{package}.{path.stem}" if path.stem != "__init__" else package
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(package):
+                found.add(node.module)
+                found |= {f"{node.module}.{a.name}" for a in node.names if (root / f"{a.name}.py").exists()}
+            elif isinstance(node, ast.Import):
+                found |= {a.name for a in node.names if a.name.startswith(package)}
+        graph[name] = {m for m in found if m != name and m != package}
+    return graph
+
+
+@pytest.mark.parametrize("package", ["models.data", "models.shapes"])
+def test_no_import_cycle(package):
+    graph = _package_imports(package)
+    state: dict[str, int] = {}
+
+    def visit(module, path):
+        assert state.get(module) != 1, f"import cycle: {' -> '.join(path + [module])}"
+        if state.get(module) == 2:
+            return
+        state[module] = 1
+        for dep in graph.get(module, ()):
+            visit(dep, path + [module])
+        state[module] = 2
+
+    for module in graph:
+        visit(module, [])

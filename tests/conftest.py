@@ -73,6 +73,22 @@ def images(tmp_path_factory) -> dict[str, Path]:
     return paths
 
 
+def all_files(folder: Path) -> list[str]:
+    """Every non-directory entry under ``folder`` (hidden ones, symlinks and dangling symlinks
+    included; symlinked folders not followed), as sorted relative posix paths."""
+    out = []
+    for root, _dirs, files in os.walk(folder):
+        for f in files:
+            out.append((Path(root) / f).relative_to(folder).as_posix())
+    return sorted(out)
+
+
+def temp_files(folder: Path) -> list[str]:
+    """Entries under ``folder`` that look like temporary files: a hidden name anywhere in the
+    path, or ``.tmp`` in it."""
+    return [f for f in all_files(folder) if ".tmp" in f or "/." in f"/{f}"]
+
+
 def disn_env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [env.get("PYTHONPATH")])])

@@ -24,7 +24,7 @@ from PIL import Image
 from disn_cli import __version__, camera, metrics
 from disn_cli import conventions as cv
 from export.analytic import CAMERA, SHAPES
-from tests.conftest import DISC_RGB, REPO, SQUARE_RGB, disn_env
+from tests.conftest import DISC_RGB, REPO, SQUARE_RGB, all_files, disn_env, temp_files
 
 RES = 64
 CELL = 2 * cv.GRID_HALF_EXTENT / RES  # object units per grid cell at RES
@@ -43,15 +43,6 @@ def lines(data: bytes) -> list[str]:
 
 def json_lines(data: bytes) -> list[dict]:
     return [json.loads(line) for line in lines(data) if line.strip()]
-
-
-def all_files(folder: Path) -> list[str]:
-    """Every file under folder (hidden ones included), as sorted relative posix paths."""
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
-
-
-def temp_files(folder: Path) -> list[str]:
-    return [f for f in all_files(folder) if Path(f).name.startswith(".") or ".tmp" in f]
 
 
 def assert_error(proc, code: int) -> str:

@@ -25,21 +25,19 @@ import pytest
 import trimesh
 from PIL import Image, ImageDraw
 
-from tests.conftest import REPO, disn_env
+from tests.conftest import REPO, all_files, disn_env, temp_files
 from tests.test_reliability import (
     RES,
     TIMEOUT,
     _copy_model,
     _manifest,
     _refresh_checksum,
-    all_files,
     assert_one_error,
     assert_valid_mesh,
     disn,
     error_lines,
     object_image,
     png_file,
-    temp_files,
     text,
 )
 

@@ -35,7 +35,7 @@ from PIL import Image, ImageDraw
 from disn_cli import conventions as cv
 from disn_cli import mesh as mesh_mod
 from disn_cli import octree
-from tests.conftest import REPO, disn_env, run_disn_cmd
+from tests.conftest import REPO, all_files, disn_env, run_disn_cmd, temp_files
 
 RES = 48  # grid cells per axis of the CLI runs here (fast; the analytic sphere needs no more)
 TIMEOUT = 120  # seconds: any CLI run longer than this is a hang
@@ -58,19 +58,6 @@ def disn(*args, **kw):
 
 def text(data: bytes) -> str:
     return data.decode("utf-8", "replace")
-
-
-def all_files(folder: Path) -> list[str]:
-    """Every non-directory entry under folder (hidden ones and symlinks included), sorted."""
-    out = []
-    for root, _dirs, files in os.walk(folder):
-        for f in files:
-            out.append((Path(root) / f).relative_to(folder).as_posix())
-    return sorted(out)
-
-
-def temp_files(folder: Path) -> list[str]:
-    return [f for f in all_files(folder) if f.endswith(".tmp") or "/." in f"/{f}"]
 
 
 def shown(name: str) -> str:

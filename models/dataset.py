@@ -6,28 +6,125 @@ One item is one (shape, view) pair:
     points          (P, 3) float32 object frame, sdf (P,) float32 metric SDF (negative inside)
     surface_points  (S, 3) float32 object frame, for the camera loss and d_2D / d_3D
     category        int index into the data set's category list
-Random draws (which points) depend only on (seed, epoch, index), so a run is deterministic and
-a resumed run draws what the uninterrupted one would have.
+Random draws (which points, the augmentation) depend only on (seed, epoch, index), so a run is
+deterministic, whatever the number of DataLoader workers, and a resumed run draws what the
+uninterrupted one would have.
+
+``augment=True`` randomises the appearance (:func:`augment_appearance`): background (white, grey,
+another solid colour, or a smooth noise texture) composited under the RGBA view, colour jitter of
+the object, Gaussian blur, JPEG re-encoding, pixel noise.  ``framing=True`` re-crops every view
+as the CLI frames its input (:func:`disn_cli.image.prepare_model_input`: the object's bounding box
+centred, its longer side ``foreground_ratio`` of the image) and transforms K to match, so the
+SDF network's projections stay exact; RT is unchanged, so the camera network's target would not
+match the re-cropped image (models.train allows it for the SDF network only).
 """
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
 import numpy as np
 import torch
-from PIL import Image
+from PIL import Image, ImageFilter
 from torch.utils.data import Dataset
 
 from disn_cli import conventions as cv
+from disn_cli.image import LoadedImage, prepare_model_input
+
+
+def load_rgba(path: Path) -> np.ndarray:
+    """RGBA view file -> (H, W, 4) float32 in [0, 1] (straight alpha)."""
+    return np.asarray(Image.open(path).convert("RGBA"), dtype=np.float32) / 255.0
+
+
+def composite(rgba: np.ndarray, background) -> np.ndarray:
+    """(H, W, 4) straight-alpha view over a background ((3,) colour or (H, W, 3)) -> (H, W, 3)."""
+    alpha = rgba[..., 3:4]
+    return rgba[..., :3] * alpha + np.asarray(background, np.float32) * (1.0 - alpha)
 
 
 def load_view_image(path: Path) -> np.ndarray:
     """RGBA view file -> (H, W, 3) float32 composited on the training background."""
-    rgba = np.asarray(Image.open(path).convert("RGBA"), dtype=np.float32) / 255.0
+    return composite(load_rgba(path), cv.BACKGROUND_RGB)
+
+
+def reframe(rgba: np.ndarray, K: np.ndarray, foreground_ratio: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
+    """Re-crop a view as the CLI frames its input -> (rgba (S, S, 4), K (3, 3) of the new image).
+
+    The CLI's own :func:`disn_cli.image.prepare_model_input` does the crop (its framing is a
+    scale and an offset: original_uv = model_uv * scale + offset), so K' = A K with
+    A = [[1/scale, 0, -offset_u/scale], [0, 1/scale, -offset_v/scale], [0, 0, 1]]."""
+    size = rgba.shape[0]
+    alpha = rgba[..., 3]
+    if not (alpha > 0.5).any():
+        return rgba, K
+    image = LoadedImage(name="view", rgb=np.ascontiguousarray(rgba[..., :3]), alpha=np.ascontiguousarray(alpha))
+    rgb, mask, framing = prepare_model_input(image, alpha, foreground_ratio, size)
+    bg = np.asarray(cv.BACKGROUND_RGB, np.float32)
+    premultiplied = rgb - bg * (1.0 - mask[..., None])
+    colour = np.where(mask[..., None] > 1e-3, premultiplied / np.maximum(mask[..., None], 1e-3), 0.0)
+    a = np.array(
+        [
+            [1.0 / framing.scale, 0.0, -framing.offset_px[0] / framing.scale],
+            [0.0, 1.0 / framing.scale, -framing.offset_px[1] / framing.scale],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    out = np.concatenate([np.clip(colour, 0.0, 1.0), mask[..., None]], -1).astype(np.float32)
+    return out, (a @ np.asarray(K, np.float64)).astype(np.float32)
+
+
+def random_background(rng: np.random.Generator, size: tuple[int, int]) -> np.ndarray:
+    """(H, W, 3) float32: white (35 %), grey (25 %), another solid colour (25 %) or a smooth
+    colour-noise texture (15 %)."""
+    h, w = size
+    r = rng.random()
+    if r < 0.35:
+        colour = np.ones(3)
+    elif r < 0.6:
+        colour = np.full(3, rng.uniform(0.3, 0.95))
+    elif r < 0.85:
+        colour = rng.uniform(0.05, 1.0, 3)
+    else:
+        cells = int(rng.integers(2, 17))
+        low = (rng.uniform(0.0, 1.0, (cells, cells, 3)) * 255).astype(np.uint8)
+        texture = np.asarray(Image.fromarray(low).resize((w, h), Image.BICUBIC), np.float32) / 255.0
+        base = rng.uniform(0.2, 1.0, 3)
+        return np.clip(base + (texture - 0.5) * rng.uniform(0.2, 1.0), 0.0, 1.0).astype(np.float32)
+    return np.broadcast_to(colour.astype(np.float32), (h, w, 3)).copy()
+
+
+def augment_appearance(rgba: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(H, W, 4) straight-alpha view -> (H, W, 3) float32 in [0, 1] with a random appearance:
+    colour jitter of the object (brightness, contrast, saturation; 80 %), composited over
+    :func:`random_background`, Gaussian blur (radius 0.3-1.0 px, 25 %), JPEG re-encoding
+    (quality 30-95, 30 %), Gaussian pixel noise (sigma 0.005-0.03, 30 %)."""
+    colour = rgba[..., :3]
     alpha = rgba[..., 3:4]
-    return rgba[..., :3] * alpha + np.asarray(cv.BACKGROUND_RGB, np.float32) * (1.0 - alpha)
+    if rng.random() < 0.8:
+        weight = np.maximum(alpha, 1e-6)
+        mean = (colour * weight).sum((0, 1)) / weight.sum((0, 1))
+        colour = colour * rng.uniform(0.75, 1.25)  # brightness
+        colour = mean + (colour - mean) * rng.uniform(0.75, 1.25)  # contrast
+        grey = colour.mean(-1, keepdims=True)
+        colour = grey + (colour - grey) * rng.uniform(0.7, 1.3)  # saturation
+        colour = np.clip(colour, 0.0, 1.0)
+    image = colour * alpha + random_background(rng, rgba.shape[:2]) * (1.0 - alpha)
+    blur, jpeg = rng.random() < 0.25, rng.random() < 0.3
+    if blur or jpeg:
+        picture = Image.fromarray((np.clip(image, 0.0, 1.0) * 255 + 0.5).astype(np.uint8))
+        if blur:
+            picture = picture.filter(ImageFilter.GaussianBlur(rng.uniform(0.3, 1.0)))
+        if jpeg:
+            buffer = io.BytesIO()
+            picture.save(buffer, format="JPEG", quality=int(rng.integers(30, 96)))
+            picture = Image.open(io.BytesIO(buffer.getvalue())).convert("RGB")
+        image = np.asarray(picture, np.float32) / 255.0
+    if rng.random() < 0.3:
+        image = image + rng.normal(0.0, rng.uniform(0.005, 0.03), image.shape)
+    return np.clip(image, 0.0, 1.0).astype(np.float32)
 
 
 class ShapeViews(Dataset):
@@ -40,6 +137,9 @@ class ShapeViews(Dataset):
         seed: int = 0,
         max_views: int | None = None,
         categories: list[str] | None = None,
+        augment: bool = False,
+        framing: bool = False,
+        foreground_ratio: float = 0.8,
     ):
         self.root = Path(root)
         splits = json.loads((self.root / "splits.json").read_text())
@@ -59,6 +159,9 @@ class ShapeViews(Dataset):
         self.surface_points = surface_points
         self.seed = seed
         self.epoch = 0
+        self.augment = augment
+        self.framing = framing
+        self.foreground_ratio = foreground_ratio
         self._samples: dict[str, tuple] = {}
 
     def __len__(self) -> int:
@@ -75,16 +178,27 @@ class ShapeViews(Dataset):
         return cached
 
     def __getitem__(self, index: int) -> dict:
+        return self.item(index, self.epoch)
+
+    def item(self, index: int, epoch: int) -> dict:
+        """Item ``index`` as drawn in ``epoch`` (what ``self[index]`` gives at self.epoch = epoch)."""
         sid, v = self.items[index]
-        rng = np.random.default_rng([self.seed, self.epoch, index])
+        rng = np.random.default_rng([self.seed, epoch, index])
         record = self.views[sid][v]
-        image = load_view_image(self.root / sid / record["files"]["rgba"])
         points, sdf, surface = self.shape_samples(sid)
         pick = rng.integers(0, len(points), self.points_per_item)
         spick = rng.integers(0, len(surface), self.surface_points)
+        rgba = load_rgba(self.root / sid / record["files"]["rgba"])
+        K = np.asarray(record["K"], np.float32)
+        if self.framing:
+            rgba, K = reframe(rgba, K, self.foreground_ratio)
+        if self.augment:  # its own stream: the point draws stay those of the plain data set
+            image = augment_appearance(rgba, np.random.default_rng([self.seed, epoch, index, 1]))
+        else:
+            image = composite(rgba, cv.BACKGROUND_RGB)
         return {
             "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
-            "K": torch.tensor(record["K"], dtype=torch.float32),
+            "K": torch.from_numpy(np.ascontiguousarray(K, dtype=np.float32)),
             "RT": torch.tensor(record["RT"], dtype=torch.float32),
             "points": torch.from_numpy(points[pick]),
             "sdf": torch.from_numpy(sdf[pick]),

@@ -1,7 +1,9 @@
 """DISN's networks in torch: image encoder, camera-pose network, SDF network (all variants).
 
 Frames and units follow :mod:`disn_cli.conventions`.  Images are (B, 3, H, W) float32 in [0, 1]
-(no mean subtraction, as DISN's code), composited on the training background.  Cameras are
+composited on the training background: the VGG encoder takes them as they are (no mean
+subtraction, as DISN's code), the pretrained EfficientNet-Lite0 encoder (:mod:`models.encoders`)
+normalises them with ImageNet's mean and std inside the network.  Cameras are
 K (B, 3, 3) and RT (B, 3, 4) mapping object-frame points to pixels (u right, v down).
 
 The two exact speed-ups of docs/ARCHITECTURE.md are built in and selected by ``fast=True``:
@@ -23,6 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from disn_cli import conventions as cv
+from models.encoders import LITE0_MAP_CHANNELS, Lite0Encoder, lite0_map_sizes
 
 VGG16_BLOCKS = (2, 2, 3, 3, 3)
 VGG16_WIDTHS = (64, 128, 256, 512, 512)
@@ -30,17 +33,41 @@ VGG16_WIDTHS = (64, 128, 256, 512, 512)
 
 @dataclass
 class EncoderConfig:
-    """VGG-16 topology (13 convs in 5 blocks); ``width`` scales the channel counts."""
+    """The image encoder.  ``arch`` "vgg16": VGG-16 topology (13 convs in 5 blocks), ``width``
+    scales the channel counts; "lite0": EfficientNet-Lite0 (:mod:`models.encoders`; ``width``,
+    ``global_pool_px`` and ``batch_norm`` do not apply), ImageNet-pretrained when ``pretrained``."""
 
     width: float = 1.0  # 1.0 = the paper's VGG-16; 0.25 = the slim CPU variant
     input_size_px: int = 224  # images are resized to this inside the network (DISN: 137 -> 224)
     global_dim: int = 1024
     global_pool_px: int = 7  # conv5 output is average-pooled to this before the global linear
     batch_norm: bool = True  # from-scratch training converges far faster with it
+    arch: str = "vgg16"  # vgg16 | lite0
+    pretrained: bool = False  # a fresh run starts from the ImageNet weights (lite0)
+
+    ARCHS = ("vgg16", "lite0")
+
+    def __post_init__(self):
+        if self.arch not in self.ARCHS:
+            raise ValueError(f"unknown encoder {self.arch!r}; choose from {self.ARCHS}")
 
     @property
     def widths(self) -> tuple[int, ...]:
+        """Channels of the five local feature maps."""
+        if self.arch == "lite0":
+            return LITE0_MAP_CHANNELS
         return tuple(max(8, int(round(w * self.width))) for w in VGG16_WIDTHS)
+
+    def map_sizes(self) -> list[int]:
+        """Pixels per side of the five (square) local feature maps."""
+        if self.arch == "lite0":
+            return lite0_map_sizes(self.input_size_px)
+        size, sizes = self.input_size_px, []
+        for k in range(len(VGG16_BLOCKS)):
+            if k:
+                size //= 2  # max-pooling before every block after the first
+            sizes.append(size)
+        return sizes
 
     @property
     def local_dim(self) -> int:
@@ -85,6 +112,17 @@ class PoseConfig:
 def slim_encoder() -> EncoderConfig:
     """The CPU variant: same topology, quarter width, native 137 px input."""
     return EncoderConfig(width=0.25, input_size_px=cv.IMAGE_SIZE_PX, global_dim=256, global_pool_px=4)
+
+
+def lite0_encoder(input_size_px: int = cv.IMAGE_SIZE_PX, global_dim: int = 256) -> EncoderConfig:
+    """EfficientNet-Lite0, ImageNet-pretrained: local maps 16-24-40-112-320 (512 channels),
+    global ``global_dim`` from the 1280-channel head; images resized to ``input_size_px``."""
+    return EncoderConfig(input_size_px=input_size_px, global_dim=global_dim, arch="lite0", pretrained=True)
+
+
+def make_encoder(config: EncoderConfig) -> nn.Module:
+    """The encoder module of a config: forward(images (B,3,H,W)) -> (global (B, G), 5 maps)."""
+    return Lite0Encoder(config) if config.arch == "lite0" else Encoder(config)
 
 
 def config_dict(config) -> dict:
@@ -209,7 +247,7 @@ class SDFNet(nn.Module):
         super().__init__()
         self.config = config
         enc = config.encoder
-        self.encoder = Encoder(enc)
+        self.encoder = make_encoder(enc)
         out_dim = 2 if config.variant == "binary" else 1
         pw, dw = config.point_widths, config.decoder_widths
         v = config.variant
@@ -367,7 +405,7 @@ class PoseNet(nn.Module):
     def __init__(self, config: PoseConfig):
         super().__init__()
         self.config = config
-        self.encoder = Encoder(config.encoder)
+        self.encoder = make_encoder(config.encoder)
         n_out = 6 + (1 if config.parametrisation == "lookat" else 3) + (3 if config.predict_shift else 0)
         self.head = nn.Sequential(
             nn.Linear(config.encoder.global_dim, config.hidden),

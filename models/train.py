@@ -5,8 +5,17 @@ ground-truth cameras; both can run in one process over the same batches).
     torchrun --nproc-per-node 2 -m models.train --data DATA --out runs/ddp ...   (DDP, gloo on CPU)
 
 A run folder holds checkpoint.pt (everything needed to resume: configs, weights, optimiser
-states, step, data position), log.csv, loss_curve.png.  Rerunning the same command resumes.
-Checkpoints hold only tensors and plain containers and load with torch.load(weights_only=True).
+states, step, data position; the learning-rate schedule is a function of the step), best.pt (the
+networks at the best validation so far: SDF L1, or sign accuracy for ``binary``, or the camera's
+d_2D when only the camera network trains), log.csv, loss_curve.png.  Rerunning the same command
+resumes, so a long run is a series of ``--max-minutes`` segments.  Checkpoints hold only tensors
+and plain containers and load with torch.load(weights_only=True).
+
+Schedule (``--schedule cosine``): linear warm-up over ``--warmup-steps``, then cosine decay to
+``--lr-floor`` x lr at ``--total-steps``; a pretrained encoder's parameters get
+``--encoder-lr-scale`` x that, and its BatchNorm statistics stay frozen (``--frozen-bn``, the
+default for a pretrained encoder: batches of 16 on a CPU make batch statistics noisy).
+Gradients are clipped to norm ``--clip-grad``.
 """
 
 from __future__ import annotations
@@ -16,6 +25,7 @@ import csv
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import signal
 import sys
@@ -27,6 +37,7 @@ import numpy as np
 import torch
 
 from models.dataset import ShapeViews
+from models.encoders import load_imagenet_weights
 from models.networks import (
     EncoderConfig,
     PoseConfig,
@@ -35,9 +46,14 @@ from models.networks import (
     SDFNet,
     camera_errors,
     camera_loss,
+    lite0_encoder,
     sdf_loss,
     slim_encoder,
 )
+
+PRESETS = ("slim", "lite0", "paper", "tiny")
+#: Splits a run never trains on (held-out shape families).
+HELD_OUT_SPLITS = ("heldout", "test")
 
 
 def _opt(default, help_text: str):
@@ -52,17 +68,33 @@ class TrainConfig:
     data: str = _opt("", "data set folder (models.data layout)")
     out: str = _opt("runs/default", "run folder (resumes if present)")
     train: str = _opt("both", "which networks: sdf | pose | both")
-    preset: str = _opt("slim", "network size: slim (CPU) | paper (VGG-16)")
+    preset: str = _opt(
+        "slim",
+        "networks: slim (quarter-width VGG-16 from scratch, CPU) | lite0 (ImageNet-pretrained "
+        "EfficientNet-Lite0 encoder, slim decoders) | paper (VGG-16) | tiny (smoke tests)",
+    )
+    input_px: int = _opt(
+        0, "encoder input size, px (images are resized inside the network; DISN: 224); 0 = the preset's (lite0: 137)"
+    )
     variant: str = _opt("two-stream", "SDF variant: two-stream | one-stream | global | binary")
+    split_train: str = _opt("train", "split to train on (never a held-out one: heldout, test)")
+    split_val: str = _opt("val", "split to validate on")
     steps: int = _opt(100000, "stop after this many optimiser steps")
     max_minutes: float = _opt(0.0, "stop (and checkpoint) after this wall time; 0 = no limit")
     batch: int = _opt(16, "images per step (per process under DDP)")
     points: int = _opt(1024, "SDF points per image per step (paper: 2048)")
     surface_points: int = _opt(512, "points per image for the camera loss")
-    lr: float = _opt(1e-4, "Adam learning rate")
+    lr: float = _opt(1e-4, "Adam learning rate (peak)")
     beta1: float = _opt(0.9, "Adam beta1 (DISN code: 0.5)")
-    lr_decay_every_samples: int = _opt(200000, "multiply lr by lr_decay every this many images (code: 0.9 / 200k)")
-    lr_decay: float = _opt(0.9, "lr decay factor")
+    schedule: str = _opt("cosine", "lr schedule: cosine (warm-up, cosine decay to a floor) | step (the code's decay)")
+    warmup_steps: int = _opt(500, "cosine: linear warm-up over this many steps")
+    total_steps: int = _opt(0, "cosine: the step at which lr reaches the floor; 0 = --steps")
+    lr_floor: float = _opt(0.05, "cosine: final lr as a fraction of --lr")
+    lr_decay_every_samples: int = _opt(200000, "step: lr x lr_decay every this many images (code: 0.9 / 200k)")
+    lr_decay: float = _opt(0.9, "step: lr decay factor")
+    encoder_lr_scale: float = _opt(0.1, "lr factor of a pretrained encoder's parameters")
+    frozen_bn: bool | None = _opt(None, "encoder BatchNorm in eval mode (frozen statistics); default: on if pretrained")
+    clip_grad: float = _opt(1.0, "clip the gradient norm of each network to this; 0 = off")
     fast: bool = _opt(
         False,
         "use the split-weight / projected-map form in training (slower at training "
@@ -72,9 +104,14 @@ class TrainConfig:
     seed: int = _opt(0, "seed of weights init and data order")
     threads: int = _opt(0, "torch intra-op threads; 0 = torch default")
     val_every: int = _opt(500, "validate every this many steps")
-    val_items: int = _opt(96, "validation (shape, view) items")
+    val_items: int = _opt(192, "validation (shape, view) items at most: shapes evenly spread over the split")
+    val_views: int = _opt(4, "validation views per shape, a seeded uniform draw; 0 = all views")
     checkpoint_every_s: float = _opt(300.0, "checkpoint at least this often")
     max_views: int = _opt(0, "use at most this many views per shape; 0 = all")
+    workers: int = _opt(1, "DataLoader worker processes (image decoding, augmentation); 0 = in the training process")
+    augment: bool = _opt(False, "appearance augmentation (background, colour jitter, blur, JPEG, noise)")
+    framing: bool = _opt(False, "re-crop views as the CLI frames its input, K transformed to match (SDF network only)")
+    foreground_ratio: float = _opt(0.8, "--framing: object's longer side / image side (the CLI's default)")
 
 
 def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
@@ -83,6 +120,11 @@ def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
             variant=cfg.variant, encoder=slim_encoder(), point_widths=(64, 128, 256), decoder_widths=(256, 128)
         )
         pose = PoseConfig(encoder=slim_encoder(), hidden=256, predict_shift=cfg.predict_shift)
+    elif cfg.preset == "lite0":
+        sdf = SDFConfig(
+            variant=cfg.variant, encoder=lite0_encoder(), point_widths=(64, 128, 256), decoder_widths=(256, 128)
+        )
+        pose = PoseConfig(encoder=lite0_encoder(), hidden=256, predict_shift=cfg.predict_shift)
     elif cfg.preset == "tiny":  # smoke tests only
         enc = EncoderConfig(width=0.125, input_size_px=64, global_dim=32, global_pool_px=2)
         sdf = SDFConfig(variant=cfg.variant, encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))
@@ -91,8 +133,111 @@ def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
         sdf = SDFConfig(variant=cfg.variant)
         pose = PoseConfig(predict_shift=cfg.predict_shift)
     else:
-        raise ValueError(f"unknown preset {cfg.preset!r}: slim | paper | tiny")
+        raise ValueError(f"unknown preset {cfg.preset!r}: {' | '.join(PRESETS)}")
+    if cfg.input_px:
+        sdf.encoder.input_size_px = pose.encoder.input_size_px = cfg.input_px
     return sdf, pose
+
+
+def lr_factor(cfg: TrainConfig, step: int, world: int = 1) -> float:
+    """The schedule's multiplier of --lr for the update after ``step`` completed steps."""
+    if cfg.schedule == "step":
+        return cfg.lr_decay ** (step * cfg.batch * world // cfg.lr_decay_every_samples)
+    if cfg.schedule != "cosine":
+        raise ValueError(f"unknown schedule {cfg.schedule!r}: cosine | step")
+    if step < cfg.warmup_steps:
+        return (step + 1) / cfg.warmup_steps
+    total = cfg.total_steps or cfg.steps
+    t = min(1.0, (step - cfg.warmup_steps) / max(1, total - cfg.warmup_steps))
+    return cfg.lr_floor + (1.0 - cfg.lr_floor) * 0.5 * (1.0 + math.cos(math.pi * t))
+
+
+def optimiser(net, cfg: TrainConfig) -> torch.optim.Adam:
+    """Adam over two parameter groups, encoder and the rest; each group's ``lr_scale`` (x the
+    schedule's lr) is --encoder-lr-scale for a pretrained encoder, else 1."""
+    scale = cfg.encoder_lr_scale if net.config.encoder.pretrained else 1.0
+    encoder = list(net.encoder.parameters())
+    ids = {id(p) for p in encoder}
+    rest = [p for p in net.parameters() if id(p) not in ids]
+    groups = [{"params": encoder, "lr_scale": scale}, {"params": rest, "lr_scale": 1.0}]
+    return torch.optim.Adam(groups, cfg.lr, betas=(cfg.beta1, 0.999))
+
+
+def freeze_batch_norm(module: torch.nn.Module) -> None:
+    """Put every BatchNorm of ``module`` in eval mode (running statistics used and kept)."""
+    for m in module.modules():
+        if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+            m.eval()
+
+
+def validation_indices(dataset: ShapeViews, items: int, views: int, seed: int) -> list[int]:
+    """A fixed validation subset: shapes evenly spread over the split, and per shape all its views
+    (``views`` 0) or ``views`` of them drawn uniformly without replacement (seeded), at most
+    ``items`` in all.  Indices into ``dataset``."""
+    by_shape: dict[str, list[int]] = {}
+    for i, (sid, _) in enumerate(dataset.items):
+        by_shape.setdefault(sid, []).append(i)
+    shapes = list(by_shape)
+    if not shapes or items <= 0:
+        return []
+    per_shape = views or max(len(v) for v in by_shape.values())
+    n_shapes = min(len(shapes), max(1, items // per_shape))
+    chosen = [shapes[int(k)] for k in np.unique(np.linspace(0, len(shapes) - 1, n_shapes).round().astype(int))]
+    rng = np.random.default_rng([seed, 7])
+    out = []
+    for sid in chosen:
+        pool = by_shape[sid]
+        if views and views < len(pool):
+            pool = sorted(rng.choice(pool, views, replace=False).tolist())
+        out += pool
+    return out[:items]
+
+
+class BatchPlan:
+    """The batch sampler: lists of (epoch, item index, position after the batch) from (epoch,
+    position) on, each epoch a seeded permutation (this rank's share under DDP)."""
+
+    def __init__(self, n_items: int, batch: int, seed: int, epoch: int, position: int, rank: int = 0, world: int = 1):
+        self.n, self.batch, self.seed, self.rank, self.world = n_items, batch, seed, rank, world
+        self.epoch, self.position = epoch, position
+
+    def permutation(self, epoch: int) -> np.ndarray:
+        return np.random.default_rng([self.seed, epoch]).permutation(self.n)[self.rank :: self.world]
+
+    def __iter__(self):
+        epoch, position = self.epoch, self.position
+        perm = self.permutation(epoch)
+        if self.batch > len(perm):
+            raise SystemExit(f"the training split has {len(perm)} items per process, fewer than --batch {self.batch}")
+        while True:
+            if position + self.batch > len(perm):
+                epoch, position = epoch + 1, 0
+                perm = self.permutation(epoch)
+            idx = perm[position : position + self.batch]
+            position += self.batch
+            yield [(epoch, int(i), position) for i in idx]
+
+
+class _EpochItems(torch.utils.data.Dataset):
+    """ShapeViews addressed by (epoch, index, position): the item as drawn in that epoch."""
+
+    def __init__(self, dataset: ShapeViews):
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, key):
+        epoch, index, position = key
+        return {**self.dataset.item(index, epoch), "epoch": epoch, "position": position}
+
+
+def collate(items: list[dict]) -> dict:
+    return {k: torch.stack([torch.as_tensor(it[k]) for it in items]) for k in items[0]}
+
+
+def _worker_init(_):
+    torch.set_num_threads(1)
 
 
 def config_hash(config: dict) -> str:
@@ -108,6 +253,11 @@ def parse_args(argv=None) -> TrainConfig:
                 flag, action=argparse.BooleanOptionalAction, default=f.default, help=f.metadata.get("help")
             )
         else:
+            if f.type == "bool | None":
+                parser.add_argument(
+                    flag, action=argparse.BooleanOptionalAction, default=f.default, help=f.metadata.get("help")
+                )
+                continue
             kind = {"int": int, "float": float, "str": str}.get(f.type, str)
             parser.add_argument(flag, type=kind, default=f.default, help=f.metadata.get("help"))
     return TrainConfig(**vars(parser.parse_args(argv)))
@@ -142,6 +292,10 @@ class Trainer:
         self.cfg = cfg
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
+        if cfg.split_train in HELD_OUT_SPLITS:
+            raise SystemExit(f"--split-train {cfg.split_train}: a held-out split is never trained on")
+        if cfg.framing and cfg.train != "sdf":
+            raise SystemExit("--framing changes K, which the camera network does not see: use it with --train sdf")
         if self.world > 1:
             torch.distributed.init_process_group("gloo")
         if cfg.threads:
@@ -154,25 +308,34 @@ class Trainer:
         self.pose_cfg = pose_cfg if cfg.train in ("pose", "both") else None
         self.sdf_net = SDFNet(self.sdf_cfg) if self.sdf_cfg else None
         self.pose_net = PoseNet(self.pose_cfg) if self.pose_cfg else None
-        betas = (cfg.beta1, 0.999)
-        self.opt_sdf = torch.optim.Adam(self.sdf_net.parameters(), cfg.lr, betas=betas) if self.sdf_net else None
-        self.opt_pose = torch.optim.Adam(self.pose_net.parameters(), cfg.lr, betas=betas) if self.pose_net else None
+        self.opt_sdf = optimiser(self.sdf_net, cfg) if self.sdf_net else None
+        self.opt_pose = optimiser(self.pose_net, cfg) if self.pose_net else None
+        data = {"max_views": cfg.max_views or None, "framing": cfg.framing, "foreground_ratio": cfg.foreground_ratio}
         self.train_set = ShapeViews(
-            cfg.data, "train", cfg.points, cfg.surface_points, cfg.seed, max_views=cfg.max_views or None
+            cfg.data, cfg.split_train, cfg.points, cfg.surface_points, cfg.seed, augment=cfg.augment, **data
         )
-        self.val_set = ShapeViews(
-            cfg.data, "val", cfg.points, cfg.surface_points, cfg.seed + 1, max_views=cfg.max_views or None
-        )
+        self.val_set = ShapeViews(cfg.data, cfg.split_val, cfg.points, cfg.surface_points, cfg.seed + 1, **data)
+        self.val_indices = validation_indices(self.val_set, cfg.val_items, cfg.val_views, cfg.seed)
         self.step = 0
         self.epoch = 0
         self.position = 0  # index into this epoch's permutation
         self.seconds = 0.0
+        self.best: dict | None = None  # {"metric", "value", "step"} of best.pt
         self.ckpt_path = self.out / "checkpoint.pt"
+        self.best_path = self.out / "best.pt"
         if self.ckpt_path.exists():
             self._resume(load_checkpoint(self.ckpt_path))
+        else:
+            for net in (self.sdf_net, self.pose_net):
+                if net is not None and net.config.encoder.pretrained:
+                    load_imagenet_weights(net.encoder.backbone)
         self.ddp_sdf = self._wrap(self.sdf_net)
         self.ddp_pose = self._wrap(self.pose_net)
         self.stop_requested = False
+        self._batches = None
+
+    def frozen_bn(self, net) -> bool:
+        return net.config.encoder.pretrained if self.cfg.frozen_bn is None else self.cfg.frozen_bn
 
     def _wrap(self, net):
         if net is None or self.world == 1:
@@ -182,99 +345,159 @@ class Trainer:
     def _resume(self, state: dict) -> None:
         if state["train_config"]["preset"] != self.cfg.preset or state["train_config"]["variant"] != self.cfg.variant:
             raise SystemExit(f"{self.ckpt_path}: was trained with another preset/variant; use another --out")
+        for name, net in (("sdf", self.sdf_net), ("pose", self.pose_net)):
+            if net is not None and state.get(f"{name}_config") is not None:
+                stored = state[f"{name}_config"]["encoder"]
+                if stored.get("input_size_px") != net.config.encoder.input_size_px:
+                    raise SystemExit(
+                        f"{self.ckpt_path}: its {name} encoder takes {stored.get('input_size_px')} px "
+                        f"(--input-px); use another --out"
+                    )
         # a weights-only checkpoint (the committed one) continues with fresh optimiser moments
         if self.sdf_net is not None:
             self.sdf_net.load_state_dict(state["sdf_state"])
             if state.get("opt_sdf"):
-                self.opt_sdf.load_state_dict(state["opt_sdf"])
+                self._load_optimiser(self.opt_sdf, state["opt_sdf"])
         if self.pose_net is not None:
             self.pose_net.load_state_dict(state["pose_state"])
             if state.get("opt_pose"):
-                self.opt_pose.load_state_dict(state["opt_pose"])
+                self._load_optimiser(self.opt_pose, state["opt_pose"])
         self.step, self.epoch, self.position = state["step"], state["epoch"], state["position"]
         self.seconds = state.get("seconds", 0.0)
+        self.best = state.get("best")
         torch.set_rng_state(state["torch_rng"])
         if self.rank == 0:
             print(f"resumed {self.ckpt_path} at step {self.step}", flush=True)
 
-    def checkpoint(self) -> None:
-        if self.rank != 0:
-            return
-        state = {
+    @staticmethod
+    def _load_optimiser(opt, saved: dict) -> None:
+        """Adam moments of a checkpoint; one from before the encoder/rest parameter groups (a
+        single group) is regrouped by parameter order."""
+        if len(saved["param_groups"]) != len(opt.param_groups):
+            order = [i for g in saved["param_groups"] for i in g["params"]]
+            by_param = dict(zip(order, [saved["state"].get(i) for i in order]))
+            groups, state, k = [], {}, 0
+            for g in opt.param_groups:
+                ids = list(range(k, k + len(g["params"])))
+                groups.append({**{key: v for key, v in g.items() if key != "params"}, "params": ids})
+                for i in ids:
+                    if by_param.get(order[i]) is not None:
+                        state[i] = by_param[order[i]]
+                k += len(g["params"])
+            saved = {"state": state, "param_groups": groups}
+        opt.load_state_dict(saved)
+
+    def state(self, with_optimisers: bool = True) -> dict:
+        return {
             "train_config": dataclasses.asdict(self.cfg),
             "sdf_config": dataclasses.asdict(self.sdf_cfg) if self.sdf_cfg else None,
             "pose_config": dataclasses.asdict(self.pose_cfg) if self.pose_cfg else None,
             "sdf_state": self.sdf_net.state_dict() if self.sdf_net else None,
             "pose_state": self.pose_net.state_dict() if self.pose_net else None,
-            "opt_sdf": self.opt_sdf.state_dict() if self.opt_sdf else None,
-            "opt_pose": self.opt_pose.state_dict() if self.opt_pose else None,
+            "opt_sdf": self.opt_sdf.state_dict() if self.opt_sdf and with_optimisers else None,
+            "opt_pose": self.opt_pose.state_dict() if self.opt_pose and with_optimisers else None,
+            "schedule": {
+                "name": self.cfg.schedule,
+                "lr": self.cfg.lr,
+                "factor": lr_factor(self.cfg, self.step, self.world),
+                "step": self.step,
+            },
             "step": self.step,
             "epoch": self.epoch,
             "position": self.position,
             "seconds": self.seconds,
+            "best": self.best,
             "torch_rng": torch.get_rng_state(),
             "categories": self.train_set.categories,
         }
-        tmp = self.ckpt_path.with_suffix(".tmp")
+
+    def _save(self, state: dict, path: Path) -> None:
+        tmp = path.with_suffix(".tmp")
         torch.save(state, tmp)
-        os.replace(tmp, self.ckpt_path)
+        os.replace(tmp, path)
+
+    def checkpoint(self) -> None:
+        if self.rank == 0:
+            self._save(self.state(), self.ckpt_path)
 
     def permutation(self) -> np.ndarray:
-        perm = np.random.default_rng([self.cfg.seed, self.epoch]).permutation(len(self.train_set))
-        return perm[self.rank :: self.world]
+        return BatchPlan(len(self.train_set), self.cfg.batch, self.cfg.seed, 0, 0, self.rank, self.world).permutation(
+            self.epoch
+        )
+
+    def batches(self):
+        """The training batches from the current (epoch, position) on, loaded by --workers
+        processes (each with one torch thread) ahead of the step."""
+        plan = BatchPlan(
+            len(self.train_set), self.cfg.batch, self.cfg.seed, self.epoch, self.position, self.rank, self.world
+        )
+        loader = torch.utils.data.DataLoader(
+            _EpochItems(self.train_set),
+            batch_sampler=plan,
+            num_workers=self.cfg.workers,
+            collate_fn=collate,
+            worker_init_fn=_worker_init if self.cfg.workers else None,
+            prefetch_factor=2 if self.cfg.workers else None,
+            persistent_workers=False,
+        )
+        return iter(loader)
 
     def next_batch(self) -> dict:
-        perm = self.permutation()
-        if self.position + self.cfg.batch > len(perm):
-            self.epoch += 1
-            self.position = 0
-            perm = self.permutation()
+        if self._batches is None:
+            self._batches = self.batches()
+        batch = next(self._batches)
+        self.epoch = int(batch.pop("epoch")[0])
+        self.position = int(batch.pop("position")[0])
         self.train_set.epoch = self.epoch
-        idx = perm[self.position : self.position + self.cfg.batch]
-        self.position += self.cfg.batch
-        items = [self.train_set[int(i)] for i in idx]
-        return {k: torch.stack([torch.as_tensor(it[k]) for it in items]) for k in items[0]}
+        return batch
 
     def lr_now(self) -> float:
-        samples = self.step * self.cfg.batch * self.world
-        return self.cfg.lr * self.cfg.lr_decay ** (samples // self.cfg.lr_decay_every_samples)
+        return self.cfg.lr * lr_factor(self.cfg, self.step, self.world)
+
+    def _update(self, net, opt, loss) -> float:
+        """One optimiser step at this step's lr; returns the gradient norm before clipping."""
+        lr = self.lr_now()
+        for g in opt.param_groups:
+            g["lr"] = lr * g.get("lr_scale", 1.0)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        params = [p for p in net.parameters() if p.grad is not None]
+        norm = torch.nn.utils.clip_grad_norm_(params, self.cfg.clip_grad if self.cfg.clip_grad > 0 else float("inf"))
+        opt.step()
+        return float(norm)
 
     def train_step(self, batch: dict) -> dict:
         losses = {}
-        lr = self.lr_now()
         if self.sdf_net is not None:
             self.sdf_net.train()
-            for g in self.opt_sdf.param_groups:
-                g["lr"] = lr
+            if self.frozen_bn(self.sdf_net):
+                freeze_batch_norm(self.sdf_net.encoder)
             pred = self.ddp_sdf(batch["image"], batch["K"], batch["RT"], batch["points"], fast=self.cfg.fast)
             loss = sdf_loss(pred, batch["sdf"], self.sdf_cfg.variant)
-            self.opt_sdf.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt_sdf.step()
+            losses["sdf_grad_norm"] = self._update(self.sdf_net, self.opt_sdf, loss)
             losses["sdf_loss"] = loss.item()
         if self.pose_net is not None:
             self.pose_net.train()
-            for g in self.opt_pose.param_groups:
-                g["lr"] = lr
+            if self.frozen_bn(self.pose_net):
+                freeze_batch_norm(self.pose_net.encoder)
             out = self.ddp_pose(batch["image"])
             loss = camera_loss(out["RT"], batch["RT"], batch["surface_points"])
-            self.opt_pose.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt_pose.step()
+            losses["cam_grad_norm"] = self._update(self.pose_net, self.opt_pose, loss)
             losses["cam_loss"] = loss.item()
         return losses
 
     @torch.no_grad()
     def validate(self) -> dict:
+        """Metrics on the fixed validation subset (:func:`validation_indices`)."""
         metrics = {}
-        n = min(self.cfg.val_items, len(self.val_set))
-        if n == 0:
+        idx = self.val_indices
+        if not idx:
             return metrics
-        idx = np.linspace(0, len(self.val_set) - 1, n).astype(int)
-        l1, sign, d2, d3 = [], [], [], []
-        for start in range(0, n, 16):
-            items = [self.val_set[int(i)] for i in idx[start : start + 16]]
-            b = {k: torch.stack([torch.as_tensor(it[k]) for it in items]) for k in items[0]}
+        l1, sign, d2, d3, weights = [], [], [], [], []
+        for start in range(0, len(idx), 16):
+            items = [self.val_set.item(int(i), 0) for i in idx[start : start + 16]]
+            b = collate(items)
+            weights.append(len(items))
             if self.sdf_net is not None:
                 self.sdf_net.eval()
                 out = self.sdf_net(b["image"], b["K"], b["RT"], b["points"], fast=True)
@@ -289,31 +512,65 @@ class Trainer:
                 d3 += e3.tolist()
                 d2 += e2.tolist()
         if l1:
-            metrics["val_sdf_l1"] = float(np.mean(l1))
+            metrics["val_sdf_l1"] = float(np.average(l1, weights=weights))
         if sign:
-            metrics["val_sign_acc"] = float(np.mean(sign))
+            metrics["val_sign_acc"] = float(np.average(sign, weights=weights))
         if d2:
             metrics["val_d2d_px"] = float(np.mean(d2))
             metrics["val_d3d"] = float(np.mean(d3))
         return metrics
 
+    def selection(self, metrics: dict) -> tuple[str, float] | None:
+        """(metric, value to minimise) that selects best.pt: the SDF L1 (binary: 1 - sign
+        accuracy) when an SDF network trains, else the camera's d_2D."""
+        if self.sdf_net is not None:
+            if "val_sdf_l1" in metrics:
+                return "val_sdf_l1", metrics["val_sdf_l1"]
+            if "val_sign_acc" in metrics:
+                return "val_sign_error", 1.0 - metrics["val_sign_acc"]
+            return None
+        if "val_d2d_px" in metrics:
+            return "val_d2d_px", metrics["val_d2d_px"]
+        return None
+
+    def keep_best(self, metrics: dict) -> bool:
+        chosen = self.selection(metrics)
+        if chosen is None or not math.isfinite(chosen[1]):
+            return False
+        if self.best is not None and self.best["metric"] == chosen[0] and chosen[1] >= self.best["value"]:
+            return False
+        self.best = {"metric": chosen[0], "value": chosen[1], "step": self.step, **metrics}
+        if self.rank == 0:
+            self._save(self.state(with_optimisers=False), self.best_path)
+        return True
+
+    LOG_FIELDS = (
+        "step",
+        "epoch",
+        "seconds",
+        "lr",
+        "sdf_loss",
+        "cam_loss",
+        "val_sdf_l1",
+        "val_sign_acc",
+        "val_d2d_px",
+        "val_d3d",
+        "sdf_grad_norm",
+        "cam_grad_norm",
+        "step_s",
+        "data_s",
+        "best",
+    )
+
     def log(self, row: dict) -> None:
         if self.rank != 0:
             return
         path = self.out / "log.csv"
-        fields = [
-            "step",
-            "epoch",
-            "seconds",
-            "lr",
-            "sdf_loss",
-            "cam_loss",
-            "val_sdf_l1",
-            "val_sign_acc",
-            "val_d2d_px",
-            "val_d3d",
-        ]
         new = not path.exists()
+        fields = list(self.LOG_FIELDS)
+        if not new:  # a log begun by an older version keeps its columns
+            with open(path, newline="") as f:
+                fields = next(csv.reader(f), fields)
         with open(path, "a", newline="") as f:
             w = csv.DictWriter(f, fields, extrasaction="ignore")
             if new:
@@ -329,13 +586,20 @@ class Trainer:
         running: dict[str, list] = {}
         if self.rank == 0:
             print(
-                f"train items {len(self.train_set)}, val items {len(self.val_set)}, from step {self.step}", flush=True
+                f"train items {len(self.train_set)}, val items {len(self.val_indices)} of {len(self.val_set)}, "
+                f"from step {self.step}",
+                flush=True,
             )
         try:
             while self.step < cfg.steps:
-                losses = self.train_step(self.next_batch())
+                t0 = time.perf_counter()
+                batch = self.next_batch()
+                t1 = time.perf_counter()
+                losses = self.train_step(batch)
                 self.step += 1
-                self.seconds = start_seconds + time.perf_counter() - start
+                t2 = time.perf_counter()
+                self.seconds = start_seconds + t2 - start
+                losses["step_s"], losses["data_s"] = t2 - t0, t1 - t0
                 for k, v in losses.items():
                     running.setdefault(k, []).append(v)
                 if self.step % 50 == 0 and self.rank == 0:
@@ -354,7 +618,9 @@ class Trainer:
                         **{k: float(np.mean(v)) for k, v in running.items()},
                     }
                     if self.rank == 0:
-                        row.update(self.validate())
+                        metrics = self.validate()
+                        row.update(metrics)
+                        row["best"] = int(self.keep_best(metrics))
                     running = {}
                     self.log(row)
                     if self.rank == 0:
@@ -373,6 +639,7 @@ class Trainer:
                     break
         except KeyboardInterrupt:
             pass
+        self._batches = None  # stops the loader's workers
         self.checkpoint()
         if self.world > 1:
             # every rank done (rank 0 validates and writes alone) before the group goes: a rank

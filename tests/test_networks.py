@@ -15,6 +15,7 @@ from models.networks import (
     SDFNet,
     camera_errors,
     camera_loss,
+    lite0_encoder,
     project_points,
     rotation_from_6d,
     sdf_loss,
@@ -48,6 +49,29 @@ def test_fast_form_equals_plain_form(variant):
         with torch.no_grad():
             net.local_stream.first.weight[:, net.local_stream.point_dim :] += 0.5
             assert not torch.allclose(net(images, K, RT, points, fast=True), fast, atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", SDFConfig.VARIANTS)
+def test_lite0_fast_form_equals_plain_form(variant):
+    torch.manual_seed(0)
+    enc = lite0_encoder(137, global_dim=32)
+    net = SDFNet(SDFConfig(variant=variant, encoder=enc, point_widths=(16, 32), decoder_widths=(32, 16))).eval()
+    K, RT = _camera_batch(2)
+    images, points = torch.rand(2, 3, 137, 137), torch.rand(2, 200, 3) * 2 - 1
+    with torch.no_grad():
+        fast, plain = net(images, K, RT, points, fast=True), net(images, K, RT, points, fast=False)
+    assert torch.allclose(fast, plain, atol=1e-5), (fast - plain).abs().max()
+    if net.uses_local:
+        assert net.local_stream.first.in_features == 32 + (32 if variant == "one-stream" else 0) + 512
+
+
+def test_configs_of_old_checkpoints_load_as_vgg():
+    stored = {"width": 0.25, "input_size_px": 137, "global_dim": 256, "global_pool_px": 4, "batch_norm": True}
+    config = SDFConfig(encoder=stored)
+    assert config.encoder.arch == "vgg16" and not config.encoder.pretrained
+    assert config.encoder.map_sizes() == [137, 68, 34, 17, 8]
+    with pytest.raises(ValueError, match="unknown encoder"):
+        EncoderConfig(arch="resnet")
 
 
 def test_paper_size_has_the_paper_feature_sizes():

@@ -1,15 +1,27 @@
-"""Training: two steps of every variant, determinism, resume, corrupt checkpoints, DDP."""
+"""Training: two steps of every variant and preset, determinism, resume (step, schedule, data
+position), selection of best.pt, frozen BatchNorm, validation subset, corrupt checkpoints, DDP."""
 
+import csv
+import math
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from models.networks import SDFConfig
-from models.train import Trainer, load_checkpoint, parse_args
+from models.train import (
+    PRESETS,
+    TrainConfig,
+    Trainer,
+    load_checkpoint,
+    lr_factor,
+    parse_args,
+    validation_indices,
+)
 from tests.fixtures_data import tiny_checkpoint, tiny_dataset  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,6 +51,18 @@ def _args(data, out, *extra):
     )
 
 
+def _log(run: Path) -> list[dict]:
+    return list(csv.DictReader(open(run / "log.csv")))
+
+
+def _assert_finite_losses(run: Path, *keys):
+    rows = _log(run)
+    assert rows
+    for row in rows:
+        for key in keys:
+            assert math.isfinite(float(row[key])), (key, row)
+
+
 @pytest.mark.parametrize("variant", SDFConfig.VARIANTS)
 def test_two_steps_of_every_variant(tiny_dataset, tmp_path, variant):  # noqa: F811
     Trainer(_args(tiny_dataset, tmp_path, "--steps", "2", "--variant", variant)).run()
@@ -47,6 +71,129 @@ def test_two_steps_of_every_variant(tiny_dataset, tmp_path, variant):  # noqa: F
     log = (tmp_path / "log.csv").read_text().splitlines()
     assert log[0].startswith("step,") and len(log) == 2
     assert (tmp_path / "loss_curve.png").is_file()
+    _assert_finite_losses(tmp_path, "sdf_loss", "cam_loss", "sdf_grad_norm", "val_sign_acc")
+    assert (tmp_path / "best.pt").is_file()
+
+
+@pytest.mark.parametrize(
+    "preset, extra",
+    [
+        ("slim", ()),
+        ("lite0", ("--input-px", "137")),
+        ("lite0", ("--input-px", "224", "--augment")),
+        ("paper", ()),
+    ],
+)
+def test_two_steps_of_every_preset(tiny_dataset, tmp_path, preset, extra):  # noqa: F811
+    assert preset in PRESETS
+    args = _args(tiny_dataset, tmp_path, "--steps", "2", "--batch", "2", "--points", "64", "--val-items", "2", *extra)
+    args.preset = preset
+    trainer = Trainer(args)
+    trainer.run()
+    _assert_finite_losses(tmp_path, "sdf_loss", "cam_loss", "val_sdf_l1", "val_d2d_px")
+    state = load_checkpoint(tmp_path / "checkpoint.pt")
+    assert state["step"] == 2 and state["train_config"]["preset"] == preset
+    if preset == "lite0":
+        assert state["sdf_config"]["encoder"]["arch"] == "lite0"
+        assert state["sdf_config"]["encoder"]["input_size_px"] == int(extra[1])
+
+
+def test_lite0_starts_pretrained_with_frozen_bn_and_a_lower_encoder_lr(tiny_dataset, tmp_path):  # noqa: F811
+    from models.encoders import imagenet_weights_path
+
+    args = _args(tiny_dataset, tmp_path, "--steps", "2", "--batch", "2", "--points", "64", "--input-px", "137")
+    args.preset, args.train = "lite0", "sdf"
+    trainer = Trainer(args)
+    pretrained = torch.load(imagenet_weights_path(), weights_only=True)
+    backbone = trainer.sdf_net.encoder.backbone
+    assert torch.equal(backbone._conv_stem.weight, pretrained["_conv_stem.weight"])
+    stats = {k: v.clone() for k, v in backbone.state_dict().items() if "running" in k}
+    trainer.run()
+    for key, value in backbone.state_dict().items():
+        if "running" in key:
+            assert torch.equal(value, stats[key]), key  # BatchNorm statistics frozen
+    assert not torch.equal(backbone._conv_stem.weight, pretrained["_conv_stem.weight"])  # but trained
+    lrs = [g["lr"] / g["lr_scale"] for g in trainer.opt_sdf.param_groups]
+    assert [g["lr_scale"] for g in trainer.opt_sdf.param_groups] == [0.1, 1.0]
+    assert lrs[0] == pytest.approx(lrs[1])
+
+
+def test_bn_statistics_update_without_frozen_bn(tiny_dataset, tmp_path):  # noqa: F811
+    args = _args(tiny_dataset, tmp_path, "--steps", "1", "--batch", "2", "--points", "64", "--input-px", "137")
+    args.preset, args.train, args.frozen_bn = "lite0", "sdf", False
+    trainer = Trainer(args)
+    before = trainer.sdf_net.encoder.backbone._bn0.running_mean.clone()
+    trainer.run()
+    assert not torch.equal(trainer.sdf_net.encoder.backbone._bn0.running_mean, before)
+
+
+def test_schedule_warms_up_and_decays_to_the_floor():
+    cfg = TrainConfig(lr=1e-3, warmup_steps=10, total_steps=110, lr_floor=0.1)
+    factors = [lr_factor(cfg, s) for s in range(0, 130)]
+    assert factors[0] == pytest.approx(0.1) and factors[9] == pytest.approx(1.0)
+    assert factors[10] == pytest.approx(1.0) and factors[60] == pytest.approx(0.55)
+    assert factors[110] == pytest.approx(0.1) and factors[129] == pytest.approx(0.1)
+    assert all(a >= b for a, b in zip(factors[10:], factors[11:]))
+    step = TrainConfig(schedule="step", batch=16, lr_decay_every_samples=160, lr_decay=0.5)
+    assert lr_factor(step, 9) == 1.0 and lr_factor(step, 10) == 0.5
+
+
+def test_resume_continues_step_schedule_and_best(tiny_dataset, tmp_path):  # noqa: F811
+    sched = ("--warmup-steps", "2", "--total-steps", "6", "--lr", "1e-3")
+    Trainer(_args(tiny_dataset, tmp_path / "a", "--steps", "6", *sched)).run()
+    Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "4", *sched)).run()
+    resumed = Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "6", *sched))
+    assert resumed.step == 4 and resumed.best is not None
+    state = load_checkpoint(tmp_path / "b" / "checkpoint.pt")
+    assert state["schedule"]["step"] == 4 and state["schedule"]["factor"] == pytest.approx(resumed.lr_now() / 1e-3)
+    resumed.run()
+    a, b = _log(tmp_path / "a"), _log(tmp_path / "b")
+    assert [r["step"] for r in a] == [r["step"] for r in b] == ["2", "4", "6"]
+    for ra, rb in zip(a, b):
+        assert float(ra["lr"]) == pytest.approx(float(rb["lr"]))
+        assert float(ra["sdf_loss"]) == pytest.approx(float(rb["sdf_loss"]), rel=1e-5)
+        assert float(ra["val_sdf_l1"]) == pytest.approx(float(rb["val_sdf_l1"]), rel=1e-5)
+    sa = load_checkpoint(tmp_path / "a" / "checkpoint.pt")
+    sb = load_checkpoint(tmp_path / "b" / "checkpoint.pt")
+    assert sa["step"] == sb["step"] == 6 and sa["epoch"] == sb["epoch"] and sa["position"] == sb["position"]
+    for key in sa["sdf_state"]:
+        assert torch.equal(sa["sdf_state"][key], sb["sdf_state"][key]), key
+    best = load_checkpoint(tmp_path / "b" / "best.pt")
+    assert best["opt_sdf"] is None and best["best"]["metric"] == "val_sdf_l1"
+    values = [float(r["val_sdf_l1"]) for r in b]
+    assert best["step"] == 2 * (1 + int(np.argmin(values))) and best["best"]["value"] == pytest.approx(min(values))
+
+
+def test_workers_give_the_same_batches(tiny_dataset, tmp_path):  # noqa: F811
+    batches = []
+    for workers in ("0", "2"):
+        trainer = Trainer(_args(tiny_dataset, tmp_path / workers, "--steps", "3", "--workers", workers, "--augment"))
+        batches.append([trainer.next_batch() for _ in range(9)])  # across an epoch boundary (32 items, batch 4)
+        assert trainer.epoch == 1
+    for a, b in zip(*batches):
+        for key in a:
+            assert torch.equal(a[key], b[key]), key
+
+
+def test_validation_subset_all_views_or_a_seeded_draw(tiny_dataset):  # noqa: F811
+    from models.dataset import ShapeViews
+
+    train = ShapeViews(tiny_dataset, "train")  # 16 shapes x 2 views
+    every = validation_indices(train, 8, 0, seed=0)
+    assert len(every) == 8 and len({train.items[i][0] for i in every}) == 4
+    assert {train.items[i][1] for i in every} == {0, 1}
+    drawn = validation_indices(train, 8, 1, seed=0)
+    assert len(drawn) == 8 and len({train.items[i][0] for i in drawn}) == 8
+    assert drawn == validation_indices(train, 8, 1, seed=0)
+    assert {train.items[i][1] for i in validation_indices(train, 16, 1, seed=3)} == {0, 1}
+
+
+def test_held_out_splits_are_never_trained_on(tiny_dataset, tmp_path):  # noqa: F811
+    for split in ("heldout", "test"):
+        with pytest.raises(SystemExit, match="held-out"):
+            Trainer(_args(tiny_dataset, tmp_path, "--split-train", split))
+    with pytest.raises(SystemExit, match="--train sdf"):
+        Trainer(_args(tiny_dataset, tmp_path, "--framing"))
 
 
 def test_pose_only_and_shift_head(tiny_dataset, tmp_path):  # noqa: F811

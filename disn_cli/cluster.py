@@ -29,7 +29,6 @@ import re
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import typer
@@ -103,17 +102,27 @@ def _join(base: str, relative: str) -> str:
 # --- planning: inputs -> jobs --------------------------------------------------------------------
 
 
-@dataclass
 class BatchJob:
-    """One input and where its mesh goes (plain strings: jobs travel to actors)."""
+    """One input and where its mesh goes (plain strings: jobs travel to actors as dicts).
 
-    name: str  # the input as shown in messages and the table
-    source: str  # absolute local path or a URI, as the actor reads it
-    output: str  # the mesh as shown in the table (local: as given; URI: the URI)
-    target: str  # absolute local path or URI, as the actor writes it
-    local_in: bool
-    local_out: bool
-    relative: str  # output stem relative to the output folder
+    A plain class rather than a dataclass: this module is imported by every ``disn`` command,
+    and building a dataclass costs about a millisecond."""
+
+    __slots__ = ("name", "source", "output", "target", "local_in", "local_out", "relative")
+
+    def __init__(
+        self, name: str, source: str, output: str, target: str, local_in: bool, local_out: bool, relative: str
+    ):
+        self.name = name  # the input as shown in messages and the table
+        self.source = source  # absolute local path or a URI, as the actor reads it
+        self.output = output  # the mesh as shown in the table (local: as given; URI: the URI)
+        self.target = target  # absolute local path or URI, as the actor writes it
+        self.local_in = local_in
+        self.local_out = local_out
+        self.relative = relative  # output stem relative to the output folder
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__slots__}
 
 
 def _read_list_entries(raw: str, column: str | None) -> list[str]:
@@ -361,15 +370,16 @@ class BatchWorker:
 
     def _write(self, job: dict, result) -> int:
         from disn_cli import mesh as mesh_mod
+        from disn_cli import output
 
         if job["local_out"]:
             target = Path(job["target"])
             try:
-                target.parent.mkdir(parents=True, exist_ok=True)
+                output.make_folders(target.parent)
             except FileExistsError:
                 raise OutputError(f"{job['output']}: {target.parent} is not a folder") from None
             except OSError as exc:
-                raise mesh_mod._output_error(job["output"], exc) from None
+                raise output.output_error(job["output"], exc, "mesh") from None
             return mesh_mod.write_mesh_atomic(result.mesh, target, self.fmt, force=self.force)
         data = mesh_mod.mesh_bytes(result.mesh, self.fmt)
         fs, path = _filesystem(job["target"])
@@ -513,21 +523,9 @@ class ResultsTable:
         path = self._path(name)
         try:
             if self.local is not None:
-                from disn_cli import mesh as mesh_mod
+                from disn_cli import output
 
-                tmp = os.path.join(self.local, f".{name}.{os.getpid()}-{os.urandom(4).hex()}.tmp")
-                try:
-                    with open(tmp, "wb") as fh:
-                        fh.write(data)
-                        fh.flush()
-                        os.fsync(fh.fileno())
-                    os.replace(tmp, path)
-                except OSError as exc:
-                    try:
-                        os.unlink(tmp)
-                    except OSError:
-                        pass
-                    raise mesh_mod._output_error(path, exc) from None
+                output.write_atomic(path, data, "results table", force=True)  # temp + fsync + rename
             else:
                 fs, p = _filesystem(path)
                 _put(fs, p, data)
@@ -738,9 +736,9 @@ def _lock_output(folder: str):
     try:
         fh = open(path, "a")  # noqa: SIM115 - held for the run
     except OSError as exc:
-        from disn_cli import mesh as mesh_mod
+        from disn_cli import output
 
-        raise mesh_mod._output_error(path, exc) from None
+        raise output.output_error(path, exc, "lock file") from None
     try:
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -833,22 +831,10 @@ def _start_ray(address: str | None, num_cpus: int | None):
     return ray, time.perf_counter() - t
 
 
-@dataclass
-class _Settings:
-    model_dir: str | None
-    threads: int
-    precision: str
-    spin: bool
-    options: dict
-    fmt: str
-    force: bool
-    skip_existing: bool
-
-
 def _run_on_ray(
     ray,
     todo: list[BatchJob],
-    settings: _Settings,
+    settings: dict,
     actors_wanted: int | None,
     cpus_per_actor: float,
     in_flight: int,
@@ -872,7 +858,7 @@ def _run_on_ray(
     n_actors = actors_wanted or max(1, int(total_cpus // cpus_per_actor))
     n_actors = max(1, min(n_actors, len(todo)))
     remote_cls = ray.remote(BatchWorker)
-    args = asdict(settings)
+    args = settings  # BatchWorker's arguments
 
     def new_actor():
         return remote_cls.options(num_cpus=cpus_per_actor, max_restarts=0, max_concurrency=1).remote(**args)
@@ -926,7 +912,7 @@ def _run_on_ray(
             while ready and queue and busy < in_flight:
                 index = queue.popleft()
                 job = todo[index]
-                tasks[handle.run.remote(asdict(job))] = (index, aid)
+                tasks[handle.run.remote(job.as_dict())] = (index, aid)
                 busy += 1
             state[2] = busy
         waiting = list(tasks) + list(ready_refs)
@@ -1028,6 +1014,8 @@ def batch(
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
 ):
     """Reconstruct many images on Ray workers: disn batch photos/ -o meshes/ [--ray-address auto]"""
+    import dataclasses
+
     from disn_cli.pipeline import Options
     from disn_cli.runtime import DEFAULT_MODEL_DIR, available_precisions, read_manifest
 
@@ -1114,7 +1102,16 @@ def batch(
     signals.install()
     t_start = time.perf_counter()
     stats, start_s, exit_code, ray = {}, None, 0, None
-    settings = _Settings(str(model_path), cpus_per_actor, precision, spin, asdict(options), fmt, force, skip_existing)
+    settings = {
+        "model_dir": str(model_path),
+        "threads": cpus_per_actor,
+        "precision": precision,
+        "spin": spin,
+        "options": dataclasses.asdict(options),
+        "fmt": fmt,
+        "force": force,
+        "skip_existing": skip_existing,
+    }
     try:
         if todo:
             ray, start_s = _start_ray(ray_address, num_cpus)

@@ -125,7 +125,7 @@ def main(argv=None) -> int:
         "images/min without start-up",
         f"speed vs --jobs {args.jobs}",
         "peak MiB per worker",
-        "peak RSS MiB (time -v)",
+        "peak RSS MiB of the command (time -v; batch: the driver)",
     ]
     print(table(headers, rows))
     print(

@@ -955,7 +955,7 @@ def _run_on_ray(
         signals.check()
         progress.update()
         table.checkpoint(order)
-    stats = {"actors": len(actors), "first_ready_s": first_ready, "peak_rss_mib": None}
+    stats = {"actors": len(actors), "replaced": replacements, "first_ready_s": first_ready, "peak_rss_mib": None}
     try:
         peaks = ray.get([a[0].peak_rss_mib.remote() for a in actors.values() if a[1]], timeout=30)
         stats["peak_rss_mib"] = max(peaks) if peaks else None
@@ -1157,6 +1157,8 @@ def batch(
         if worked and stats:
             peak = stats.get("peak_rss_mib")
             parts.append(f"{stats['actors']} workers" + (f", peak memory per worker {peak:.0f} MiB" if peak else ""))
+            if stats.get("replaced"):
+                parts.append(f"{stats['replaced']} worker{'s' if stats['replaced'] > 1 else ''} replaced")
         if start_s is not None:
             what = "local Ray start" if ray_address is None else "Ray connect"
             parts.append(f"{what} {start_s:.1f} s")

@@ -99,6 +99,10 @@ def _zombie(pid: int) -> bool:
         return True
 
 
+#: address -> the cluster's temporary folder (to find its processes)
+_TEMP_DIRS: dict[str, str] = {}
+
+
 @pytest.fixture(scope="module")
 def ray_cluster():
     """Address of a two-node local Ray cluster (head: 2 CPUs, worker node: 1 CPU)."""
@@ -123,6 +127,7 @@ def ray_cluster():
         for cmd in (head, worker):
             proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=180, cwd=temp_dir)
             assert proc.returncode == 0, f"{' '.join(cmd[:3])} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+        _TEMP_DIRS[f"127.0.0.1:{port}"] = temp_dir
         yield f"127.0.0.1:{port}"
     finally:
         _stop_cluster(temp_dir)
@@ -325,6 +330,62 @@ def test_batch_list_files_and_uris(full_run, ray_cluster, photo_folder, tmp_path
     assert again.returncode == 0, again.stderr
     assert [json.loads(line)["status"] for line in again.stdout.splitlines()] == ["skipped"] * len(expected)
     assert _table(out) == rows
+
+
+def _busy_worker_pids(temp_dir: str) -> list[int]:
+    """Pids of the cluster's reconstruction actors running an image (Ray titles the process
+    ray::BatchWorker.run while it runs that method)."""
+    found = []
+    for pid in _processes_of(temp_dir):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                if fh.read().startswith(b"ray::BatchWorker.run"):
+                    found.append(pid)
+        except OSError:
+            pass
+    return found
+
+
+def test_batch_replaces_a_worker_that_dies(full_run, ray_cluster, photo_folder, tmp_path):
+    """A worker killed mid-run (as by the out-of-memory killer): its images are retried on a
+    new actor and the run completes with every mesh, the same bytes, and no error."""
+    out = tmp_path / "meshes"
+    args = [photo_folder / "sub", "-o", out, "--resolution", RESOLUTION, "--ray-address", ray_cluster]
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "disn_cli", "batch", *map(str, args)],
+        env=disn_env(),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    temp_dir = _TEMP_DIRS[ray_cluster]
+    killed = None
+    try:
+        deadline = time.monotonic() + 300
+        while killed is None:
+            assert driver.poll() is None, "the run ended before a worker could be killed"
+            assert time.monotonic() < deadline, "no worker ran"
+            if list(out.rglob("*.obj")):
+                pids = _busy_worker_pids(temp_dir)
+                if pids:
+                    killed = pids[0]
+                    os.kill(killed, signal.SIGKILL)
+            time.sleep(0.1)
+        _, stderr = driver.communicate(timeout=600)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait()
+    assert driver.returncode == 0, stderr
+    assert "disn: error:" not in stderr
+    rows = _table(out)
+    assert [r["status"] for r in rows] == ["done"] * 8
+    assert max(r["attempts"] for r in rows) == 2  # the image it was running, retried
+    assert "1 worker replaced" in stderr
+    reference = full_run[0] / "sub"
+    assert _meshes(out) == {k: (reference / k).read_bytes() for k in _meshes(out)}
+    assert len(_meshes(out)) == 8
 
 
 def test_batch_usage_errors_start_no_cluster(tmp_path, photo_folder):

@@ -31,7 +31,7 @@ from disn_cli.errors import DisnError, InputError, OutputError, UsageError
 
 __all__ = ["EXIT_SIGINT", "EXIT_SIGTERM", "EXIT_SOME_FAILED", "app", "run"]
 
-# kept for callers of the earlier names
+# the helper names other modules and tests import from here
 _one_line = one_line
 _error_line = error_line
 
@@ -140,9 +140,10 @@ def reconstruct(
             "(provably the dense mesh for fields with slope <= 1.5).",
         ),
     ] = "local",
-    mask: Annotated[str | None, typer.Option(help="Foreground mask image (white = object).")] = None,
+    mask: Annotated[str | None, typer.Option(metavar="FILE", help="Foreground mask image (white = object).")] = None,
     camera_file: Annotated[
-        str | None, typer.Option("--camera", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row.")
+        str | None,
+        typer.Option("--camera", metavar="FILE", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
     ] = None,
     foreground_ratio: Annotated[
         float, typer.Option(help="Object size in the model image (longer side / image side).")
@@ -158,11 +159,16 @@ def reconstruct(
     scale: Annotated[float, typer.Option(help="Scale the mesh (object units: unit sphere).")] = 1.0,
     save_input: Annotated[
         str | None,
-        typer.Option(help="Save the model's input image (a PNG file; a folder in folder runs). Never over an input."),
+        typer.Option(
+            metavar="PATH",
+            help="Save the model's input image (a PNG file; a folder in folder runs). Never over an input.",
+        ),
     ] = None,
     preview: Annotated[
         str | None,
-        typer.Option(help="Save a picture of the mesh beside the input (a PNG file; a folder in folder runs)."),
+        typer.Option(
+            metavar="PATH", help="Save a picture of the mesh beside the input (a PNG file; a folder in folder runs)."
+        ),
     ] = None,
     views: Annotated[
         list[str] | None,
@@ -194,7 +200,9 @@ def reconstruct(
             f"({cpu_cores()} here)."
         ),
     ] = 1,
-    model_dir: Annotated[str | None, typer.Option("--model", help="Model folder (default: the shipped model).")] = None,
+    model_dir: Annotated[
+        str | None, typer.Option("--model", metavar="DIR", help="Model folder (default: the shipped model).")
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ):
     """Reconstruct meshes from images: disn reconstruct chair.png -o chair.obj"""

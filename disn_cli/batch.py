@@ -7,6 +7,7 @@ Exit codes: see :mod:`disn_cli.errors` and app.py.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -223,11 +224,28 @@ def _probe_folder(folder: Path, flag: str, named: Path | None = None) -> None:
         raise OutputError(f"{named or folder}: cannot create the folder {folder} ({exc.strerror or exc})") from None
     probe = folder / output.temp_name("probe", output.name_max(str(folder)))
     try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        os.close(fd)
-        os.unlink(probe)
+        _probe(folder, probe)
     except OSError as exc:
         raise OutputError(f"{named or folder}: {output.failure_reason(probe, exc)}") from None
+
+
+def _probe(folder: Path, probe: Path) -> None:
+    """Create a file in ``folder`` and remove it.  O_TMPFILE (Linux) makes an unnamed one, so an
+    interrupt cannot leave it behind; elsewhere a named probe, removed whatever happens."""
+    if hasattr(os, "O_TMPFILE"):
+        try:
+            os.close(os.open(folder, os.O_TMPFILE | os.O_WRONLY, 0o600))
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL):
+                raise
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    finally:
+        try:
+            os.unlink(probe)
+        except OSError:
+            pass
 
 
 def _side_base(value: Path | None, flag: str, folder_mode: bool) -> Path | None:
@@ -271,7 +289,6 @@ def plan_jobs(
     quiet: bool = False,
 ) -> Plan:
     """Decide single-file / folder / stdout mode and every output path; check them all."""
-    from disn_cli import output as out_mod
     from disn_cli.mesh import EXPORTERS, format_from_path
 
     if output == "":
@@ -281,7 +298,6 @@ def plan_jobs(
         if fmt not in EXPORTERS:
             raise UsageError(f"--format {fmt}: unknown; choose from {', '.join(sorted(EXPORTERS))}")
     items, saw_folder = expand_inputs(inputs, quiet)
-    input_paths = [src for src, _n, _r in items if isinstance(src, Path)]
     if output == "-":
         if fmt is None:
             raise UsageError("-o -: writing to stdout needs --format (obj, ply, glb, stl, off)")
@@ -309,23 +325,7 @@ def plan_jobs(
                 )
             fmt = fmt or "obj"
             _probe_folder(out, "-o")
-            jobs, seen = [], set()
-            for source, name, rel in items:
-                target = out / f"{rel}.{fmt}"
-                # names come from relative paths inside the input folders or from base names, so
-                # they stay inside the output folder; check anyway (defence in depth).  Only the
-                # folder is resolved: an existing output that is a symlink is replaced itself,
-                # never written through (the writer renames over the link).
-                folder = target.parent.resolve()
-                if folder != out.resolve() and out.resolve() not in folder.parents:
-                    raise OutputError(f"{name}: output name would escape {out}")
-                stem, n = rel, 0
-                while target in seen:  # same stem twice (a.png + a.jpg, or x.png from two folders)
-                    n += 1
-                    stem = f"{rel}_{n}"
-                    target = out / f"{stem}.{fmt}"
-                seen.add(target)
-                jobs.append(Job(source, name, target, stem))
+            jobs = _folder_jobs(items, out, fmt)
     preview_base = _side_base(preview, "--preview", folder_mode)
     input_base = _side_base(save_input, "--save-input", folder_mode)
     for job in jobs:
@@ -334,23 +334,66 @@ def plan_jobs(
             job.save_input = input_base / f"{job.relative}_input.png" if input_base else None
         else:
             job.preview, job.save_input = preview_base, input_base
-    # never write over an input, and never two outputs of a run on one file
+    _check_overlaps(jobs, [src for src, _n, _r in items if isinstance(src, Path)])
+    return _sort_existing(jobs, fmt, folder_mode, force, skip_existing)
+
+
+def _folder_jobs(items: list[tuple[object, str, str]], out: Path, fmt: str) -> list[Job]:
+    """One job per input of a folder run, mirrored under ``out``, each with its own name."""
+    jobs, seen = [], set()
+    root = out.resolve()
+    for source, name, rel in items:
+        target = out / f"{rel}.{fmt}"
+        # names come from relative paths inside the input folders or from base names, so they
+        # stay inside the output folder; check anyway (defence in depth).  Only the folder is
+        # resolved: an existing output that is a symlink is replaced itself, never written
+        # through (the writer renames over the link).
+        folder = target.parent.resolve()
+        if folder != root and root not in folder.parents:
+            raise OutputError(f"{name}: output name would escape {out}")
+        stem, n = rel, 0
+        while target in seen:  # same stem twice (a.png + a.jpg, or x.png from two folders)
+            n += 1
+            stem = f"{rel}_{n}"
+            target = out / f"{stem}.{fmt}"
+        seen.add(target)
+        jobs.append(Job(source, name, target, stem))
+    return jobs
+
+
+def _check_overlaps(jobs: list[Job], input_paths: list[Path]) -> None:
+    """Never write over an input, never two outputs of a run on one file, never over a device."""
+    from disn_cli import output as out_mod
+
+    inputs_real = {os.path.realpath(p) for p in input_paths}
+    inputs_ino = set()
+    for p in input_paths:
+        try:
+            st = os.stat(p)
+            inputs_ino.add((st.st_dev, st.st_ino))
+        except OSError:
+            pass
     written: dict[str, str] = {}
     for job in jobs:
         for path, flag in ((job.output, "-o"), (job.preview, "--preview"), (job.save_input, "--save-input")):
             if path is None:
                 continue
-            for src in input_paths:
-                if out_mod.same_file(path, src):
-                    raise UsageError(f"{flag} {path}: is an input image; choose another name")
             key = os.path.realpath(path)
+            try:
+                st = os.stat(path)
+                same = (st.st_dev, st.st_ino) in inputs_ino
+            except OSError:
+                same = False
+            if same or key in inputs_real:
+                raise UsageError(f"{flag} {path}: is an input image; choose another name")
             if key in written:
                 raise UsageError(f"{flag} {path}: also the {written[key]} output; give each output its own name")
             written[key] = flag
-    for job in jobs:
-        for path in (job.output, job.preview, job.save_input):
-            if path is not None:
-                out_mod.check_replaceable(path)
+            out_mod.check_replaceable(path)
+
+
+def _sort_existing(jobs: list[Job], fmt: str, folder_mode: bool, force: bool, skip_existing: bool) -> Plan:
+    """Jobs to run, to skip (done earlier) and refused (their output exists, no --force)."""
     plan = Plan([], fmt, folder_mode)
     for job in jobs:
         if job.output is not None and job.output.exists():
@@ -588,14 +631,124 @@ class RunSettings:
     model_dir: Path | None
 
 
+class _Runner:
+    """The state of one run: records, failures, the exit code, and how each is reported."""
+
+    def __init__(self, settings: RunSettings, options, plan: Plan):
+        self.s, self.options, self.plan = settings, options, plan
+        self.console = stderr_console(settings.quiet)
+        self.show_progress = self.console.is_terminal and not settings.quiet
+        self.records: list[dict] = []
+        self.failed: list[tuple[Job, str]] = []
+        self.exit_code = 0
+
+    def emit(self, rec: dict) -> None:
+        if self.s.as_json:
+            sys.stdout.write(json_line(rec) + "\n")
+            sys.stdout.flush()
+
+    def done(self, rec: dict) -> None:
+        self.records.append(rec)
+        if not self.s.quiet:
+            for w in rec.get("warnings") or ():
+                warning_line(w)
+        self.emit(rec)
+
+    def fail(self, job: Job, message: str, code: int) -> None:
+        if not self.plan.folder_mode:
+            self.exit_code = code
+        self.failed.append((job, message))
+        error_line(message)
+        self.emit(_failed_record(job, message, code))
+
+    def run_here(self, todo: list[Job], model) -> None:
+        """One job after the other in this process, a progress bar per image."""
+        from rich.markup import escape
+
+        progress = _new_progress(self.console) if self.show_progress else None
+        if progress:
+            progress.start()
+        try:
+            for i, job in enumerate(todo):
+                label = escape(f"[{i + 1}/{len(todo)}] {one_line(Path(job.name).name)}")
+                task = progress.add_task("", name=label) if progress else None
+                try:
+                    self.done(
+                        process(job, self.plan.fmt, self.s.force, model, self.options, _progress_cb(progress, task))
+                    )
+                except DisnError as exc:
+                    if self.s.debug:
+                        import traceback
+
+                        traceback.print_exc()
+                    self.fail(job, str(exc), exc.exit_code)
+                finally:
+                    if progress:
+                        progress.remove_task(task)
+        finally:
+            if progress:
+                progress.stop()
+
+    def run_pool(self, todo: list[Job], workers: int) -> None:
+        """The jobs on ``workers`` processes, reported as they finish, one progress bar."""
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        s = self.s
+        pool = ProcessPoolExecutor(
+            workers,
+            initializer=_worker_init,
+            initargs=(
+                os.getpid(),
+                s.model_dir,
+                model_threads(s.threads, workers),
+                s.provider,
+                s.precision,
+                s.spin,
+                self.options.__dict__,
+            ),
+        )
+        progress = _new_progress(self.console) if self.show_progress else None
+        task = progress.add_task("", name="images", total=len(todo)) if progress else None
+        if progress:
+            progress.start()
+        pending = {}
+        try:
+            pending = {pool.submit(_process_in_worker, job, self.plan.fmt, s.force): job for job in todo}
+            for fut in as_completed(pending):
+                job = pending.pop(fut)
+                rec = fut.result()
+                if rec["status"] == "failed":
+                    self.fail(job, rec["error"], rec["exit_code"])
+                else:
+                    self.done(rec)
+                if progress:
+                    progress.update(task, advance=1)
+        except Interrupted:
+            # stop now: drop the queued jobs, stop the running ones (not wait for all)
+            for fut in pending:
+                fut.cancel()
+            _stop_workers(pool)
+            pool.shutdown(wait=True, cancel_futures=True)
+            for fut in pending:  # finished meanwhile
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
+                    rec = fut.result()
+                    if rec["status"] != "failed":
+                        self.records.append(rec)
+                        self.emit(rec)
+            raise
+        finally:
+            if progress:
+                progress.stop()
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
 def run(settings: RunSettings, options) -> int:
     """Plan, check, reconstruct every job; returns the exit code."""
     from disn_cli import output
 
     s = settings
     plan = plan_jobs(s.inputs, s.output, s.fmt, s.preview, s.save_input, s.force, s.skip_existing, s.quiet)
-    folder_mode, fmt = plan.folder_mode, plan.fmt
-    if folder_mode and (options.mask_path is not None or options.camera_path is not None) and len(plan.jobs) > 1:
+    if plan.folder_mode and (options.mask_path is not None or options.camera_path is not None) and len(plan.jobs) > 1:
         raise UsageError("--mask and --camera apply to one image; run them per image")
     stale = output.remove_stale_temps(
         p for job in plan.jobs for p in (job.output, job.preview, job.save_input) if p is not None
@@ -607,125 +760,29 @@ def run(settings: RunSettings, options) -> int:
     model = load_model(
         s.model_dir, s.threads if workers == 1 else model_threads(s.threads, workers), s.provider, s.precision, s.spin
     )
-    console = stderr_console(s.quiet)
-    show_progress = console.is_terminal and not s.quiet
+    runner = _Runner(s, options, plan)
     _install_signal_handlers()
-    records, failed = [], []
     t_start = time.perf_counter()
-    exit_code = 0
-
-    def emit(rec):
-        if s.as_json:
-            sys.stdout.write(json_line(rec) + "\n")
-            sys.stdout.flush()
-
-    def warn(rec):
-        if not s.quiet:
-            for w in rec.get("warnings") or ():
-                warning_line(w)
-
-    def fail(job, message, code):
-        nonlocal exit_code
-        if not folder_mode:
-            exit_code = code
-        failed.append((job, message))
-        error_line(message)
-        emit(_failed_record(job, message, code))
-
     for job in plan.skipped:
-        emit({"input": job.name, "output": str(job.output), "status": "skipped"})
+        runner.emit({"input": job.name, "output": str(job.output), "status": "skipped"})
     for job, exc in plan.failed:
-        fail(job, str(exc), exc.exit_code)
+        runner.fail(job, str(exc), exc.exit_code)
     todo = plan.jobs
-
     try:
         if workers > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            pool = ProcessPoolExecutor(
-                workers,
-                initializer=_worker_init,
-                initargs=(
-                    os.getpid(),
-                    s.model_dir,
-                    model_threads(s.threads, workers),
-                    s.provider,
-                    s.precision,
-                    s.spin,
-                    options.__dict__,
-                ),
-            )
-            progress = _new_progress(console) if show_progress else None
-            task = progress.add_task("", name="images", total=len(todo)) if progress else None
-            if progress:
-                progress.start()
-            pending = {}
-            try:
-                pending = {pool.submit(_process_in_worker, job, fmt, s.force): job for job in todo}
-                for fut in as_completed(pending):
-                    job = pending.pop(fut)
-                    rec = fut.result()
-                    if rec["status"] == "failed":
-                        fail(job, rec["error"], rec["exit_code"])
-                    else:
-                        records.append(rec)
-                        warn(rec)
-                        emit(rec)
-                    if progress:
-                        progress.update(task, advance=1)
-            except Interrupted:
-                # stop now: drop the queued jobs, stop the running ones (not wait for all)
-                for fut in pending:
-                    fut.cancel()
-                _stop_workers(pool)
-                pool.shutdown(wait=True, cancel_futures=True)
-                for fut in pending:  # finished meanwhile
-                    if fut.done() and not fut.cancelled() and fut.exception() is None:
-                        rec = fut.result()
-                        if rec["status"] != "failed":
-                            records.append(rec)
-                            emit(rec)
-                raise
-            finally:
-                if progress:
-                    progress.stop()
-                pool.shutdown(wait=True, cancel_futures=True)
+            runner.run_pool(todo, workers)
         else:
-            progress = _new_progress(console) if show_progress else None
-            if progress:
-                progress.start()
-            try:
-                from rich.markup import escape
-
-                for i, job in enumerate(todo):
-                    label = escape(f"[{i + 1}/{len(todo)}] {one_line(Path(job.name).name)}")
-                    task = progress.add_task("", name=label) if progress else None
-                    try:
-                        rec = process(job, fmt, s.force, model, options, _progress_cb(progress, task))
-                        records.append(rec)
-                        warn(rec)
-                        emit(rec)
-                    except DisnError as exc:
-                        if s.debug:
-                            import traceback
-
-                            traceback.print_exc()
-                        fail(job, str(exc), exc.exit_code)
-                    finally:
-                        if progress:
-                            progress.remove_task(task)
-            finally:
-                if progress:
-                    progress.stop()
+            runner.run_here(todo, model)
     except Interrupted as stop:
-        exit_code = stop.code
-        left = len(todo) - len(records) - len([f for f in failed if f[0] in todo])
-        console.print(f"[yellow]interrupted[/]: {len(records)} done, {left} not started or stopped")
-    if folder_mode and not s.quiet:
-        _summary(console, records, plan.skipped, failed, time.perf_counter() - t_start)
-    if exit_code:
-        return exit_code
-    return EXIT_SOME_FAILED if failed else 0
+        runner.exit_code = stop.code
+        in_todo = {id(job) for job in todo}
+        left = len(todo) - len(runner.records) - sum(id(job) in in_todo for job, _m in runner.failed)
+        runner.console.print(f"[yellow]interrupted[/]: {len(runner.records)} done, {left} not started or stopped")
+    if plan.folder_mode and not s.quiet:
+        _summary(runner.console, runner.records, plan.skipped, runner.failed, time.perf_counter() - t_start)
+    if runner.exit_code:
+        return runner.exit_code
+    return EXIT_SOME_FAILED if runner.failed else 0
 
 
 def _summary(console, records, skipped, failed, seconds):

@@ -21,7 +21,6 @@ import os
 import re
 import secrets
 from collections.abc import Iterable
-from pathlib import Path
 
 from disn_cli.errors import OutputError
 
@@ -228,15 +227,20 @@ class Commit:
         try:
             for _ in range(100):
                 candidate = os.path.join(directory, temp_name(name, limit))
+                # staged before it exists: an interrupt right after the open still removes it
+                self._staged.append((candidate, path_str, what, force))
                 try:
                     fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-                except FileExistsError:
+                except FileExistsError:  # not ours: forget it, never remove it
+                    self._staged.pop()
                     continue
+                except OSError:  # nothing created
+                    self._staged.pop()
+                    raise
                 tmp = candidate
                 break
             else:
                 raise OutputError(f"{path_str}: cannot create a temporary file in {directory}")
-            self._staged.append((tmp, path_str, what, force))
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
                 f.flush()
@@ -307,28 +311,3 @@ def png_bytes(picture) -> bytes:
     buf = io.BytesIO()
     picture.save(buf, format="PNG")
     return buf.getvalue()
-
-
-def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
-    """True when ``a`` and ``b`` name the same file (an existing one, or the same path)."""
-    try:
-        if os.path.exists(a) and os.path.exists(b):
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return os.path.realpath(a) == os.path.realpath(b)
-
-
-def writable_folder_error(folder: Path) -> OutputError | None:
-    """An OutputError when files cannot be created in ``folder`` (or the nearest folder above
-    it that exists, where it will be created), else None.  Checked before any work."""
-    p = Path(os.path.abspath(folder))
-    while not p.exists():
-        if p.parent == p:
-            return None
-        p = p.parent
-    if not p.is_dir():
-        return OutputError(f"{folder}: {p} is not a folder")
-    if not os.access(p, os.W_OK | os.X_OK):
-        return OutputError(f"{folder}: permission denied: cannot write in {p}")
-    return None

@@ -76,7 +76,7 @@ def _processes_of(temp_dir: str) -> list[int]:
 
 def _stop_cluster(temp_dir: str) -> None:
     """Stop only this cluster's processes (``ray stop`` would stop every Ray on the machine)."""
-    for sig, wait in ((signal.SIGTERM, 10.0), (signal.SIGKILL, 5.0)):
+    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
         pids = _processes_of(temp_dir)
         for pid in pids:
             try:

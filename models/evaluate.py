@@ -115,9 +115,16 @@ def load_index(data: Path) -> tuple[dict, dict, str]:
 
 
 def family_name(category: str, variant: str | None) -> str:
-    """A family label: the variant's first component (``sled/slats`` -> ``chair:sled``)."""
+    """A family label: the held-out family's rule for a shape of it (``lamp:*/tripod/*``,
+    ``table:*/pedestal``, ``chair:sled/*``), else the variant's first component (``chair:legs``)."""
+    from models.data.layout import HELDOUT_FAMILIES, is_heldout_family
+
     if not variant:
         return f"{category}:-"
+    if is_heldout_family(category, variant):
+        kind, text = HELDOUT_FAMILIES[category]
+        pattern = {"prefix": f"{text}*", "suffix": f"*{text}", "contains": f"*{text}*", "equals": text}[kind]
+        return f"{category}:{pattern}"
     return f"{category}:{variant.split('/')[0]}"
 
 

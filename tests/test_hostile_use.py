@@ -118,6 +118,7 @@ def test_side_files_never_clobber_and_never_replace_the_input(models, tmp_path):
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
+@pytest.mark.skipif(_cores() < 2, reason="--jobs is bounded by the cores: one core runs no pool")
 def test_workers_die_with_a_killed_parent(models, tmp_path):
     src = _folder(tmp_path / "src", 8)
     out = tmp_path / "out"
@@ -606,6 +607,7 @@ def test_folder_failures_are_printed_once_and_never_wrapped(models, tmp_path):
     assert len(lines) == 2 and any(long_name in ln and "not an image" in ln for ln in lines), err
 
 
+@pytest.mark.skipif(_cores() < 2, reason="--jobs is bounded by the cores: one core runs no pool")
 def test_progress_is_shown_for_several_jobs(models, tmp_path):
     import pty
 

@@ -1,7 +1,8 @@
 """Training speed: samples/s of one optimiser step, plain vs fast (split-weight, projected-map)
-SDF decoder, slim and paper presets, on this machine's cores.
+SDF decoder, slim, lite0 and paper presets, on this machine's cores.  A preset may name the
+encoder's input size: lite0:224 (the lite0 preset at 224 px; default 137).
 
-    python bench/bench_train.py [--steps 4] [--points 1024 2048]
+    python bench/bench_train.py [--steps 4] [--points 1024 2048] [--presets slim lite0 lite0:224 paper]
 """
 
 from __future__ import annotations
@@ -47,11 +48,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=4)
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--points", type=int, nargs="+", default=[1024, 2048])
-    parser.add_argument("--presets", nargs="+", default=["slim", "paper"])
+    parser.add_argument("--presets", nargs="+", default=["slim", "lite0", "lite0:224", "paper"])
     args = parser.parse_args()
     rows = []
     for preset in args.presets:
-        sdf_cfg, pose_cfg = network_configs(TrainConfig(preset=preset))
+        name, _, px = preset.partition(":")
+        sdf_cfg, pose_cfg = network_configs(TrainConfig(preset=name, input_px=int(px or 0)))
         torch.manual_seed(0)
         net = SDFNet(sdf_cfg)
         for points in args.points:

@@ -4,6 +4,10 @@ an exact sphere / torus / thin box, and whose pose network returns a fixed camer
 They let tests run the CLI and the octree end to end through real onnxruntime sessions with a
 known answer, independently of any training.  Needs only the ``onnx`` package.
 
+Also the one writer of what every model directory carries, for these models and the trained
+ones (export/onnx_export.py): :func:`conventions_metadata` (the ONNX metadata that
+disn_cli.runtime checks) and :func:`write_manifest` (manifest.json with each file's sha256).
+
     python -m export.analytic --shape torus --out /tmp/torus_model
 """
 
@@ -32,6 +36,39 @@ SHAPES = {
     "torus": {"major": 0.55, "minor": 0.18},  # around the y axis
     "plate": {"half_size": [0.7, 0.012, 0.5]},  # 0.024 thick: ~3 cells at 256, < a cell at 32
 }
+
+
+def conventions_metadata(image_size_px: int, model_version: str, **extra) -> dict:
+    """The metadata every ONNX file of a model directory carries (disn_cli.runtime checks the
+    conventions version, intrinsics and image size), plus ``extra`` keys."""
+    return {
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "image_size_px": image_size_px,
+        "intrinsics": json.dumps(cv.intrinsics(image_size_px).tolist()),
+        "view_scale": cv.VIEW_SCALE,
+        "iso_offset": 0.0,
+        "model_version": model_version,
+        **extra,
+    }
+
+
+def write_manifest(
+    out: Path, files, model_version: str, variant: str, image_size_px: int, multiview: bool = False, **extra
+) -> dict:
+    """Write ``out``/manifest.json listing ``files`` (names in ``out``) with sha256 and size
+    (:func:`disn_cli.runtime.manifest_entry`); ``extra`` keys (e.g. training_steps) are added.
+    Returns the manifest."""
+    manifest = {
+        "model_version": model_version,
+        "conventions_version": cv.CONVENTIONS_VERSION,
+        "variant": variant,
+        "multiview": multiview,
+        "image_size_px": image_size_px,
+        **extra,
+        "files": {name: manifest_entry(Path(out) / name) for name in files},
+    }
+    (Path(out) / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    return manifest
 
 
 def _const(name, array):
@@ -100,17 +137,7 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
     out.mkdir(parents=True, exist_ok=True)
     S = image_size_px
     _, RT = camera.from_r2n2(**CAMERA, image_size=S, object_scale=cv.VIEW_SCALE)
-    meta = {
-        "conventions_version": cv.CONVENTIONS_VERSION,
-        "image_size_px": S,
-        "intrinsics": json.dumps(cv.intrinsics(S).tolist()),
-        "view_scale": cv.VIEW_SCALE,
-        "iso_offset": 0.0,
-        "model_version": f"analytic-{shape}",
-        "variant": "analytic",
-        "config_hash": shape,
-        "multiview": "false",
-    }
+    meta = conventions_metadata(S, f"analytic-{shape}", variant="analytic", config_hash=shape, multiview="false")
     image = helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, S, S])
 
     # pose: RT = constant + 0 * mean(image) (keeps the input used)
@@ -173,16 +200,7 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
         {**meta, "role": "sdf_points"},
     )
 
-    files = {n: manifest_entry(out / n) for n in ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx")}
-    manifest = {
-        "model_version": meta["model_version"],
-        "conventions_version": cv.CONVENTIONS_VERSION,
-        "variant": "analytic",
-        "multiview": False,
-        "image_size_px": S,
-        "files": files,
-    }
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    write_manifest(out, ("pose.onnx", "sdf_image.onnx", "sdf_points.onnx"), meta["model_version"], "analytic", S)
     return out
 
 

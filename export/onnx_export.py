@@ -32,7 +32,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from disn_cli import conventions as cv
-from disn_cli.runtime import MODEL_FILES, POINT_FILES, manifest_entry
+from disn_cli.runtime import MODEL_FILES, POINT_FILES
+from export.analytic import conventions_metadata, write_manifest
 from models.networks import PoseNet, SDFNet
 from models.train import build_models, config_hash, load_checkpoint
 
@@ -122,14 +123,10 @@ def map_split(net: SDFNet, raw: tuple[int, ...] | None, merge: bool | str) -> tu
 
 
 def map_sizes(net: SDFNet) -> list[int]:
-    """Pixels per side of the five local maps (the encoder halves its square input, floor,
-    before each block after the first)."""
-    size, sizes = net.config.encoder.input_size_px, []
-    for k in range(N_MAPS):
-        if k:
-            size //= 2
-        sizes.append(size)
-    return sizes
+    """Pixels per side of the five local maps (:meth:`models.networks.EncoderConfig.map_sizes`:
+    the VGG encoder halves its square input, floor, before each block after the first; the
+    lite0 encoder's stride-2 layers take the ceiling: 137 px -> 69, 35, 18, 9, 5)."""
+    return net.config.encoder.map_sizes()
 
 
 def lattice_cells(sizes) -> int:
@@ -458,18 +455,14 @@ def export_checkpoint(
         raise SystemExit(f"{checkpoint}: needs both the pose and the SDF network (or --pose-checkpoint)")
     out.mkdir(parents=True, exist_ok=True)
     image = torch.rand(1, 3, image_size_px, image_size_px)
-    common = {
-        "conventions_version": cv.CONVENTIONS_VERSION,
-        "image_size_px": image_size_px,
-        "intrinsics": json.dumps(cv.intrinsics(image_size_px).tolist()),
-        "view_scale": cv.VIEW_SCALE,
-        "normalisation": "unit sphere: area-weighted surface centroid, max vertex radius 1",
-        "background_rgb": json.dumps(cv.BACKGROUND_RGB),
-        "iso_offset": 0.0,
-        "model_version": model_version,
-        "training_steps": state["step"],
-        "categories": json.dumps(state.get("categories", [])),
-    }
+    common = conventions_metadata(
+        image_size_px,
+        model_version,
+        normalisation="unit sphere: area-weighted surface centroid, max vertex radius 1",
+        background_rgb=json.dumps(cv.BACKGROUND_RGB),
+        training_steps=state["step"],
+        categories=json.dumps(state.get("categories", [])),
+    )
     with torch.no_grad():
         _export(PosePart(pose_net), (image,), out / "pose.onnx", ["image"], ["RT"], None)
         _set_metadata(
@@ -479,6 +472,7 @@ def export_checkpoint(
                 "role": "pose",
                 "training_steps": pose_steps,
                 "parametrisation": pose_net.config.parametrisation,
+                "encoder": pose_net.config.encoder.arch,
                 "config_hash": config_hash(state["pose_config"]),
                 "config": json.dumps(state["pose_config"]),
             },
@@ -491,6 +485,8 @@ def export_checkpoint(
         sdf_meta = {
             **common,
             "variant": variant,
+            "encoder": sdf_net.config.encoder.arch,
+            "merge": json.dumps({"raw": image_part.raw, "merged": image_part.merged}),
             "config_hash": config_hash(state["sdf_config"]),
             "config": json.dumps(state["sdf_config"]),
             "multiview": "false",
@@ -509,22 +505,15 @@ def export_checkpoint(
         )
         _set_metadata(out / "sdf_points.onnx", {**sdf_meta, "role": "sdf_points", "precision": "fp32"})
     quantize_point_part(out / "sdf_points.onnx", out / POINT_FILES["int8"])
-    files = {}
-    for name in (*MODEL_FILES, POINT_FILES["int8"]):
-        p = out / name
-        files[name] = manifest_entry(p)
-    manifest = {
-        "model_version": model_version,
-        "conventions_version": cv.CONVENTIONS_VERSION,
-        "variant": variant,
-        "multiview": False,
-        "image_size_px": image_size_px,
-        "training_steps": state["step"],
-        "pose_training_steps": pose_steps,
-        "files": files,
-    }
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-    return manifest
+    return write_manifest(
+        out,
+        (*MODEL_FILES, POINT_FILES["int8"]),
+        model_version,
+        variant,
+        image_size_px,
+        training_steps=state["step"],
+        pose_training_steps=pose_steps,
+    )
 
 
 def combined_state(checkpoint: Path, pose_checkpoint: Path | None = None) -> dict:

@@ -87,8 +87,10 @@ class TrainConfig:
     lr: float = _opt(1e-4, "Adam learning rate (peak)")
     beta1: float = _opt(0.9, "Adam beta1 (DISN code: 0.5)")
     schedule: str = _opt("cosine", "lr schedule: cosine (warm-up, cosine decay to a floor) | step (the code's decay)")
-    warmup_steps: int = _opt(500, "cosine: linear warm-up over this many steps")
-    total_steps: int = _opt(0, "cosine: the step at which lr reaches the floor; 0 = --steps")
+    warmup_steps: int = _opt(500, "cosine: linear warm-up over this many steps (at most a tenth of --total-steps)")
+    total_steps: int = _opt(
+        0, "cosine: the step at which lr reaches the floor; 0 = --steps (give it when a later segment raises --steps)"
+    )
     lr_floor: float = _opt(0.05, "cosine: final lr as a fraction of --lr")
     lr_decay_every_samples: int = _opt(200000, "step: lr x lr_decay every this many images (code: 0.9 / 200k)")
     lr_decay: float = _opt(0.9, "step: lr decay factor")
@@ -145,10 +147,11 @@ def lr_factor(cfg: TrainConfig, step: int, world: int = 1) -> float:
         return cfg.lr_decay ** (step * cfg.batch * world // cfg.lr_decay_every_samples)
     if cfg.schedule != "cosine":
         raise ValueError(f"unknown schedule {cfg.schedule!r}: cosine | step")
-    if step < cfg.warmup_steps:
-        return (step + 1) / cfg.warmup_steps
     total = cfg.total_steps or cfg.steps
-    t = min(1.0, (step - cfg.warmup_steps) / max(1, total - cfg.warmup_steps))
+    warmup = min(cfg.warmup_steps, total // 10)  # at most a tenth of the schedule
+    if step < warmup:
+        return (step + 1) / warmup
+    t = min(1.0, (step - warmup) / max(1, total - warmup))
     return cfg.lr_floor + (1.0 - cfg.lr_floor) * 0.5 * (1.0 + math.cos(math.pi * t))
 
 

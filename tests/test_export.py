@@ -1,5 +1,6 @@
 """ONNX export: parity with torch on random and real rendered inputs, metadata, manifest."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -12,6 +13,8 @@ from disn_cli import conventions as cv
 from disn_cli.runtime import Model, read_manifest
 from export.onnx_export import export_checkpoint, torch_reference
 from models.dataset import ShapeViews
+from models.networks import PoseNet, SDFNet
+from models.train import build_models, load_checkpoint
 from tests.fixtures_data import tiny_checkpoint, tiny_dataset  # noqa: F401
 
 
@@ -275,3 +278,64 @@ def test_pose_from_another_run_and_weights_only_checkpoint(tiny_checkpoint, tmp_
     again = export_checkpoint(combined, tmp_path / "again")
     assert again["pose_training_steps"] == state["step"] + 999
     assert np.abs(Model(tmp_path / "again").estimate_camera(image) - RT).max() <= 1e-6
+
+
+def _lite0_checkpoint(path, input_px: int, variant: str = "two-stream"):
+    """A checkpoint of the lite0 preset's two networks with random weights (BatchNorm statistics
+    randomised too, so that eval-mode BN is not the identity)."""
+    from models.train import TrainConfig, network_configs
+
+    cfg = TrainConfig(preset="lite0", input_px=input_px, variant=variant)
+    sdf_cfg, pose_cfg = network_configs(cfg)
+    torch.manual_seed(5)
+    nets = [SDFNet(sdf_cfg), PoseNet(pose_cfg)]
+    for net in nets:
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.1, 0.1)
+                m.running_var.uniform_(0.5, 1.5)
+    state = {
+        "train_config": dataclasses.asdict(cfg),
+        "sdf_config": dataclasses.asdict(sdf_cfg),
+        "pose_config": dataclasses.asdict(pose_cfg),
+        "sdf_state": nets[0].state_dict(),
+        "pose_state": nets[1].state_dict(),
+        "step": 7,
+        "categories": ["chair"],
+    }
+    torch.save(state, path)
+    return path
+
+
+@pytest.mark.parametrize(
+    "input_px, merge, merged",
+    [(137, "lattice", (2, 3, 4)), (137, False, ()), (137, True, ()), (224, "lattice", (0, 1, 2, 3, 4))],
+    ids=["137-lattice", "137-separate", "137-projected", "224-lattice"],
+)
+def test_lite0_export_matches_torch(tmp_path, input_px, merge, merged):
+    """A lite0 checkpoint exports to the CLI's interface (pose, image part, point part with the
+    five map slots) and onnxruntime computes what torch does; the lattice merge follows the
+    lite0 map sizes (137 px: 18, 9, 5 merged on a 180-cell lattice; 69 and 35 would need 1260
+    cells; 224 px: all five, lattice 224); the files stay under 40 MB."""
+    from export.onnx_export import SDFImagePart
+
+    checkpoint = _lite0_checkpoint(tmp_path / "lite0.pt", input_px)
+    out = tmp_path / "model"
+    manifest = export_checkpoint(checkpoint, out, merge=merge)
+    assert sum(entry["bytes"] for entry in manifest["files"].values()) < 40e6
+    sdf_ref, pose_ref = torch_reference(checkpoint)
+    net, _ = build_models(load_checkpoint(checkpoint))
+    assert SDFImagePart(net, merge=merge).merged == merged
+    model = Model(out)
+    meta = {p.key: p.value for p in onnx.load(str(out / "sdf_points.onnx")).metadata_props}
+    assert meta["encoder"] == "lite0" and json.loads(meta["merge"])["merged"] == list(merged)
+    rng = np.random.default_rng(4)
+    points = (rng.random((3000, 3), dtype=np.float32) * 2 - 1) * cv.GRID_HALF_EXTENT
+    for image in (rng.random((137, 137, 3), dtype=np.float32), np.ones((137, 137, 3), np.float32)):
+        t_img = torch.from_numpy(image.transpose(2, 0, 1)[None].copy())
+        RT = model.estimate_camera(image)
+        assert np.abs(RT - pose_ref(t_img)[0].numpy()).max() <= 1e-5
+        sdf = model.sdf(points, model.K, RT, model.encode(image))
+        K = torch.tensor(model.K, dtype=torch.float32)[None]
+        ref = sdf_ref(t_img, K, torch.tensor(RT, dtype=torch.float32)[None], torch.from_numpy(points)).numpy()
+        assert np.abs(sdf - ref).max() <= 1e-6 + 1e-4 * np.abs(ref).max(), np.abs(sdf - ref).max()

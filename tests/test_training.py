@@ -134,12 +134,14 @@ def test_schedule_warms_up_and_decays_to_the_floor():
     assert factors[10] == pytest.approx(1.0) and factors[60] == pytest.approx(0.55)
     assert factors[110] == pytest.approx(0.1) and factors[129] == pytest.approx(0.1)
     assert all(a >= b for a, b in zip(factors[10:], factors[11:]))
+    short = TrainConfig(lr=1e-3, warmup_steps=500, steps=20)  # warm-up capped at a tenth: 2 steps
+    assert lr_factor(short, 0) == pytest.approx(0.5) and lr_factor(short, 2) == pytest.approx(1.0)
     step = TrainConfig(schedule="step", batch=16, lr_decay_every_samples=160, lr_decay=0.5)
     assert lr_factor(step, 9) == 1.0 and lr_factor(step, 10) == 0.5
 
 
 def test_resume_continues_step_schedule_and_best(tiny_dataset, tmp_path):  # noqa: F811
-    sched = ("--warmup-steps", "2", "--total-steps", "6", "--lr", "1e-3")
+    sched = ("--warmup-steps", "2", "--total-steps", "20", "--lr", "1e-3")
     Trainer(_args(tiny_dataset, tmp_path / "a", "--steps", "6", *sched)).run()
     Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "4", *sched)).run()
     resumed = Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "6", *sched))
@@ -203,9 +205,10 @@ def test_pose_only_and_shift_head(tiny_dataset, tmp_path):  # noqa: F811
 
 
 def test_deterministic_and_resume_equals_uninterrupted(tiny_dataset, tmp_path):  # noqa: F811
-    Trainer(_args(tiny_dataset, tmp_path / "a", "--steps", "4")).run()
-    Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "2")).run()
-    Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "4")).run()  # resumes at step 2
+    horizon = ("--total-steps", "40")  # the schedule's; --steps only stops the segment
+    Trainer(_args(tiny_dataset, tmp_path / "a", "--steps", "4", *horizon)).run()
+    Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "2", *horizon)).run()
+    Trainer(_args(tiny_dataset, tmp_path / "b", "--steps", "4", *horizon)).run()  # resumes at step 2
     a = load_checkpoint(tmp_path / "a" / "checkpoint.pt")
     b = load_checkpoint(tmp_path / "b" / "checkpoint.pt")
     assert a["step"] == b["step"] == 4

@@ -143,6 +143,8 @@ def report(out: Path, meta: dict) -> str:
             s["independent"], "Independent scorer, in-family (test) vs held-out families"
         )
         lines += [text]
+        for split, summary in s["summary"].items():
+            lines.append(evaluate.markdown(summary, f"Paper's metrics, {split} split (shared object frame)"))
     if "calibration" in parts:
         c = parts["calibration"]
         first = next(iter(c["runs"].values()))["meta"]
@@ -177,6 +179,7 @@ def report(out: Path, meta: dict) -> str:
             "turn (`--yaw-align`); camera d_2D is not meaningful (no canonical front).",
             "",
             evaluate.markdown_independent(r["independent"], "Independent scorer, per mesh"),
+            evaluate.markdown(r["summary"]["all"], "Paper's metrics, per mesh (ground truth in its best quarter turn)"),
         ]
     if "car" in parts:
         lines += [

@@ -399,7 +399,8 @@ def test_batch_usage_errors_start_no_cluster(tmp_path, photo_folder):
 
 
 def test_plan_and_table_rules(tmp_path, photo_folder):
-    from disn_cli.cluster import plan_jobs, read_rows
+    from disn_cli.cluster_plan import plan_jobs
+    from disn_cli.cluster_table import read_rows
 
     (tmp_path / "l.txt").write_text(f"{photo_folder / 'img_01.png'}\n{photo_folder / 'sub' / 'img_25.png'}\n")
     (tmp_path / "sub").mkdir()

@@ -111,8 +111,11 @@ def test_int8_point_part_is_close_to_fp32(exported, tiny_dataset):  # noqa: F811
         bound = int8.sdf_function(int8.K, RT, feats)(points)
         assert np.isfinite(got).all() and np.array_equal(got, bound)
         err = np.abs(got - ref)
-        spread = ref.max() - ref.min()
-        assert err.max() <= 0.05 * spread and err.mean() <= 0.01 * spread, (err.max(), err.mean(), spread)
+        # Absolute bounds: a two-step model's field is nearly flat (a spread of ~2e-3 units), so
+        # a bound relative to its spread says nothing; relative closeness on a trained field is
+        # guarded by tests/test_shipped_model.py (int8 vs fp32 volume IoU).
+        assert err.max() <= 5e-3 and err.mean() <= 1e-3, (err.max(), err.mean())
+        assert err.mean() <= 0.02 * np.abs(ref).mean(), (err.mean(), np.abs(ref).mean())
         assert not np.array_equal(got, ref)  # it is the quantised graph that ran
 
 
@@ -143,12 +146,14 @@ def test_evaluator_writes_tables(exported, tiny_dataset, tmp_path):  # noqa: F81
             str(tmp_path),
             "--resolution",
             "32",
+            "--views",
+            "1",
         ]
     )
     assert code == 0
     results = json.loads((tmp_path / "results.json").read_text())
-    assert results["meta"]["shapes"] == 2 and len(results["rows"]) == 2
-    row = results["rows"][0]
+    assert results["meta"]["shapes_per_split"] == {"test": 2} and len(results["rows"]["test"]) == 2
+    row = results["rows"]["test"][0]
     assert row["d2d_px"] >= 0 and "est" in row and "gt" in row
     assert "| mean |" in (tmp_path / "results.md").read_text()
 

@@ -246,11 +246,10 @@ class SDFPointPart(nn.Module):
       element-wise ops on (N, 2); onnxruntime's GridSample is ~5x slower with
       align_corners=True here, hence the remap to the align_corners=False pixel convention).
       For the slim model conv2-conv5 become one 129^2 map: 272 channels sampled per point
-      instead of 624, a 17 x 256 raw Gemm instead of 113 x 256, no Add of projected samples;
-      the point part's session time on the table's octree at 256^3 fell from 2.47 s to 2.17 s.
-      (``merge=True``, the projected maps conv4-conv5 only on a 27^2 grid, was no faster end
-      to end, 0.97-1.07x, measured with its earlier remap that counted the union nodes below
-      each point; docs/PERFORMANCE.md.)
+      instead of 624, a 17 x 256 raw Gemm instead of 113 x 256, no Add of projected samples:
+      the point part's time on the table's octree at 256^3 is 0.88x the separate form's
+      (bench/bench_decoder.py). ``merge=True`` (the projected maps conv4-conv5 only, on a 27^2
+      grid) is no faster end to end (0.97-1.07x, docs/PERFORMANCE.md).
 
     Same parameters and outputs as SDFNet.decode_plain up to float rounding
     (tests/test_export.py checks against torch's plain form).

@@ -9,6 +9,11 @@ ones (export/onnx_export.py): :func:`conventions_metadata` (the ONNX metadata th
 disn_cli.runtime checks) and :func:`write_manifest` (manifest.json with each file's sha256).
 
     python -m export.analytic --shape torus --out /tmp/torus_model
+    python -m export.analytic --committed     # rewrite tests/data/analytic/ (the tests' copies)
+
+The three models are committed under tests/data/analytic/ so that the CLI's tests run with the
+CLI alone installed (no onnx); tests/test_export.py checks the committed files equal a fresh
+build byte for byte.
 """
 
 from __future__ import annotations
@@ -19,8 +24,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import onnx
-from onnx import TensorProto, helper, numpy_helper
+
+try:  # building the graphs needs onnx; CAMERA, SHAPES and the committed models do not
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+except ImportError:  # pragma: no cover - exercised by an install without the train extra
+    onnx = None
 
 from disn_cli import camera
 from disn_cli import conventions as cv
@@ -30,6 +39,9 @@ OPSET = 17
 HIDDEN = 4
 #: The fixed camera the analytic pose network returns.
 CAMERA = {"azimuth_deg": 40.0, "elevation_deg": 25.0, "inplane_deg": 0.0, "distance_ratio": 0.8}
+
+#: The committed copies of the three models (the CLI's tests read them; no onnx needed).
+COMMITTED_DIR = Path(__file__).resolve().parents[1] / "tests" / "data" / "analytic"
 
 SHAPES = {
     "sphere": {"radius": 0.6},
@@ -133,6 +145,8 @@ def _save(graph, path: Path, meta: dict) -> None:
 
 def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = cv.IMAGE_SIZE_PX) -> Path:
     """Write pose.onnx, sdf_image.onnx, sdf_points.onnx and manifest.json to ``out``."""
+    if onnx is None:
+        raise SystemExit("building analytic models needs onnx: pip install -c constraints.txt -e '.[train]'")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     S = image_size_px
@@ -207,8 +221,15 @@ def make_analytic_model(out: Path, shape: str = "sphere", image_size_px: int = c
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m export.analytic", description=__doc__.split("\n")[0])
     parser.add_argument("--shape", choices=sorted(SHAPES), default="sphere")
-    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--out", type=Path)
+    parser.add_argument("--committed", action="store_true", help=f"rewrite every shape under {COMMITTED_DIR}")
     args = parser.parse_args(argv)
+    if args.committed:
+        for shape in SHAPES:
+            print(make_analytic_model(COMMITTED_DIR / shape, shape))
+        return 0
+    if args.out is None:
+        parser.error("--out is required (or --committed)")
     print(make_analytic_model(args.out, args.shape))
     return 0
 

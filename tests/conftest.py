@@ -4,6 +4,7 @@ command as a user runs it (a subprocess: ``python -m disn_cli ...``)."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,11 +22,15 @@ TRIANGLE_RGB = (40, 160, 60)
 
 @pytest.fixture(scope="session")
 def models(tmp_path_factory) -> dict[str, Path]:
-    """{shape: model dir} for the analytic sphere, torus and plate (real ONNX graphs)."""
-    from export.analytic import make_analytic_model
+    """{shape: model dir} for the analytic sphere, torus and plate (real ONNX graphs).
+
+    Copies of the committed tests/data/analytic/ folders (export/analytic.py builds them; a test
+    there checks they equal a fresh build), so the CLI's tests need no onnx and may tamper with
+    their copy."""
+    from export.analytic import COMMITTED_DIR
 
     root = tmp_path_factory.mktemp("models")
-    return {shape: make_analytic_model(root / shape, shape) for shape in ("sphere", "torus", "plate")}
+    return {shape: Path(shutil.copytree(COMMITTED_DIR / shape, root / shape)) for shape in ("sphere", "torus", "plate")}
 
 
 def _disc_image(size=(200, 160)) -> Image.Image:

@@ -344,3 +344,17 @@ def test_lite0_export_matches_torch(tmp_path, input_px, merge, merged):
         K = torch.tensor(model.K, dtype=torch.float32)[None]
         ref = sdf_ref(t_img, K, torch.tensor(RT, dtype=torch.float32)[None], torch.from_numpy(points)).numpy()
         assert np.abs(sdf - ref).max() <= 1e-6 + 1e-4 * np.abs(ref).max(), np.abs(sdf - ref).max()
+
+
+def test_committed_analytic_models_equal_a_fresh_build(tmp_path):
+    """tests/data/analytic/ (read by the CLI's tests, which need no onnx) is what
+    export/analytic.py builds today, byte for byte: rewrite it with
+    ``python -m export.analytic --committed`` when the graphs change."""
+    from export.analytic import COMMITTED_DIR, SHAPES, make_analytic_model
+
+    for shape in SHAPES:
+        fresh = make_analytic_model(tmp_path / shape, shape)
+        names = sorted(p.name for p in (COMMITTED_DIR / shape).iterdir())
+        assert names == sorted(p.name for p in fresh.iterdir()), shape
+        for name in names:
+            assert (COMMITTED_DIR / shape / name).read_bytes() == (fresh / name).read_bytes(), (shape, name)

@@ -1020,7 +1020,7 @@ def _refresh_checksum(d: Path, name: str) -> None:
 
 
 def _set_onnx_metadata(d: Path, name: str, key: str, value: str | None) -> None:
-    import onnx
+    onnx = pytest.importorskip("onnx")  # the training side's package; the CLI never needs it
 
     model = onnx.load(str(d / name))
     props = {p.key: p.value for p in model.metadata_props}

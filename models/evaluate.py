@@ -128,6 +128,28 @@ def family_name(category: str, variant: str | None) -> str:
     return f"{category}:{variant.split('/')[0]}"
 
 
+def fixed_selection(results_file: Path, split: str, present: list[str], data: Path) -> list[str]:
+    """The shape ids of ``split`` in an earlier results.json (models.evaluate's, or the suite's
+    with a "synthetic" part); every one must be in ``present`` (the split in the index of
+    ``data``), else SystemExit names the missing ones and how to make them."""
+    try:
+        stored = json.loads(Path(results_file).read_text())
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"--shape-ids {results_file}: cannot read ({e})") from None
+    stored = stored.get("synthetic", stored)
+    ids = stored.get("shape_ids", {}).get(split)
+    if ids is None:
+        raise SystemExit(f"--shape-ids {results_file}: no shape ids for split {split!r}")
+    missing = sorted(set(ids) - set(present))
+    if missing:
+        raise SystemExit(
+            f"--shape-ids: {len(missing)} of the {split} shapes are not in {data} ({', '.join(missing[:4])}"
+            f"{' ...' if len(missing) > 4 else ''}); generate them (python -m models.data generate "
+            f"--out {data} --categories CATEGORY --seed SEED --per-category 1 ...)"
+        )
+    return list(ids)
+
+
 def select_shapes(ids: list[str], limit: int, seed: int) -> list[str]:
     """At most ``limit`` shape ids (0: all), spread over categories: a seeded permutation per
     category, taken round-robin over the categories in sorted order."""
@@ -460,7 +482,10 @@ def run(args) -> dict:
             for sid in ids:
                 by_cat.setdefault(sid.split("/")[0], []).append(sid)
             ids = [s for v in by_cat.values() for s in v[: args.limit_per_category]]
-        ids = select_shapes(ids, args.shapes, args.shape_seed)
+        if getattr(args, "shape_ids", None):
+            ids = fixed_selection(args.shape_ids, name, ids, args.data)
+        else:
+            ids = select_shapes(ids, args.shapes, args.shape_seed)
         ids_by_split[name] = ids
         rows_by_split[name] = evaluate_split(
             model,
@@ -493,6 +518,7 @@ def run(args) -> dict:
         "view_selection": selection,
         "shapes_per_split": {k: len(v) for k, v in ids_by_split.items()},
         "shape_seed": args.shape_seed,
+        "shape_ids_from": str(args.shape_ids) if getattr(args, "shape_ids", None) else None,
         "yaw_align_paper": args.yaw_align,
         "paper_emd": not args.no_emd,
         "seconds": time.perf_counter() - t0,
@@ -534,6 +560,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--view-seed", type=int, default=0, help="seed of the view draw")
     parser.add_argument("--shapes", type=int, default=0, help="at most N shapes per split, seeded (0: all)")
     parser.add_argument("--shape-seed", type=int, default=0)
+    parser.add_argument(
+        "--shape-ids",
+        type=Path,
+        default=None,
+        help="evaluate exactly the shapes of an earlier results.json (its shape_ids per split), e.g. to "
+        "score a new model on the selection of an old one; replaces --shapes",
+    )
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--level", type=float, default=0.0, help="iso level (the CLI's --level)")
     parser.add_argument("--framing", choices=["cli", "keep"], default="cli", help="input preparation (see above)")

@@ -39,6 +39,7 @@ def _eval_args(args, **overrides) -> argparse.Namespace:
     base.views = args.views
     base.view_seed = args.view_seed
     base.shape_seed = args.shape_seed
+    base.shape_ids = args.shape_ids
     base.resolution = args.resolution
     base.threads = args.threads
     base.no_emd = args.no_emd
@@ -46,6 +47,12 @@ def _eval_args(args, **overrides) -> argparse.Namespace:
     for k, v in overrides.items():
         setattr(base, k, v)
     return base
+
+
+def _selection_label(meta: dict) -> str:
+    if meta.get("shape_ids_from"):
+        return f"the shapes of {meta['shape_ids_from']}"
+    return f"seeded selection, shape seed {meta['shape_seed']}, from the shapes present when each split ran"
 
 
 def object_categories() -> list[str]:
@@ -135,8 +142,8 @@ def report(out: Path, meta: dict) -> str:
             "",
             *[f"`{c}`" for k, c in meta.get("commands", {}).items() if k.startswith("synthetic")],
             "",
-            f"Shapes per split: {m['shapes_per_split']} (seeded selection, shape seed {m['shape_seed']}; index: "
-            f"{m['index']}; selected from the shapes present when each split ran, ids in results.json).",
+            f"Shapes per split: {m['shapes_per_split']} ({_selection_label(m)}; index: {m['index']}; ids in "
+            "results.json).",
             "",
         ]
         text = evaluate.markdown_independent(
@@ -209,6 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--views", default="2", help="'all' or N views per shape (seeded uniform draw)")
     parser.add_argument("--view-seed", type=int, default=0)
     parser.add_argument("--shape-seed", type=int, default=0)
+    parser.add_argument(
+        "--shape-ids", type=Path, default=None, help="the synthetic shapes of an earlier results.json (no --shapes)"
+    )
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--levels", type=float, nargs="+", default=list(DEFAULT_LEVELS))
     parser.add_argument("--calibration-shapes", type=int, default=26)

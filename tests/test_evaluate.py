@@ -63,6 +63,19 @@ def test_select_shapes_spread_and_seeded():
     assert evaluate.select_shapes(ids, 7, 1) != a
 
 
+def test_fixed_selection_takes_an_earlier_runs_shapes(tmp_path):
+    present = [f"chair/chair_{i:05d}" for i in range(10)]
+    suite = tmp_path / "results.json"
+    suite.write_text(json.dumps({"synthetic": {"shape_ids": {"test": ["chair/chair_00009", "chair/chair_00003"]}}}))
+    assert evaluate.fixed_selection(suite, "test", present, tmp_path) == ["chair/chair_00009", "chair/chair_00003"]
+    with pytest.raises(SystemExit, match="no shape ids for split 'heldout'"):
+        evaluate.fixed_selection(suite, "heldout", present, tmp_path)
+    with pytest.raises(SystemExit, match="1 of the test shapes are not in"):
+        evaluate.fixed_selection(suite, "test", present[:5], tmp_path)
+    with pytest.raises(SystemExit, match="cannot read"):
+        evaluate.fixed_selection(tmp_path / "absent.json", "test", present, tmp_path)
+
+
 # ---------------------------------------------------------------------------------------------
 # the independent scorer
 

@@ -15,6 +15,7 @@ from typing import Annotated
 import typer
 
 from disn_cli import __version__
+from disn_cli import cli_options as opt
 from disn_cli.batch import (
     EXIT_SIGINT,
     EXIT_SIGTERM,
@@ -114,49 +115,23 @@ def reconstruct(
             help="Skip inputs whose mesh exists (an empty or unreadable one is redone); not with --force.",
         ),
     ] = False,
-    resolution: Annotated[
-        int,
-        typer.Option(help="Cells per axis of the final grid (8-1024; the octree needs --base-resolution x 2^k)."),
-    ] = 256,
-    base_resolution: Annotated[
-        int | None,
-        typer.Option(
-            help="Cells per axis of the coarsest octree level (default: 16; 8 to --resolution, 4 with "
-            "--octree-bound lipschitz)."
-        ),
-    ] = None,
-    batch_points: Annotated[
-        int, typer.Option(help="Points per SDF network call (8192: fastest measured, least memory).")
-    ] = 8192,
-    level: Annotated[float, typer.Option(help="Iso value of the surface (object units; >0 thickens).")] = 0.0,
-    dense: Annotated[
-        bool, typer.Option("--dense", help="Evaluate the full grid instead of the octree (for comparison).")
-    ] = False,
-    octree_bound: Annotated[
-        str,
-        typer.Option(
-            "--octree-bound",
-            help="Octree refinement: 'local' (slope measured per cell; fastest) or 'lipschitz' "
-            "(provably the dense mesh for fields with slope <= 1.5).",
-        ),
-    ] = "local",
+    resolution: opt.Resolution = opt.RESOLUTION,
+    base_resolution: opt.BaseResolution = None,
+    batch_points: opt.BatchPoints = opt.BATCH_POINTS,
+    level: opt.Level = opt.LEVEL,
+    dense: opt.Dense = False,
+    octree_bound: opt.OctreeBound = opt.OCTREE_BOUND,
     mask: Annotated[str | None, typer.Option(metavar="FILE", help="Foreground mask image (white = object).")] = None,
     camera_file: Annotated[
         str | None,
         typer.Option("--camera", metavar="FILE", help="Known camera: JSON {K, RT} or a 3D-R2N2 metadata row."),
     ] = None,
-    foreground_ratio: Annotated[
-        float, typer.Option(help="Object size in the model image (longer side / image side).")
-    ] = 0.8,
-    keep_framing: Annotated[
-        bool, typer.Option("--keep-framing", help="Do not re-crop the object (renders with known framing).")
-    ] = False,
-    color: Annotated[bool, typer.Option("--color/--no-color", help="Vertex colours projected from the image.")] = True,
-    min_part_ratio: Annotated[
-        float, typer.Option(help="Drop parts smaller than this x the largest (official DISN post-processing: 0.3).")
-    ] = 0.0,
-    faces: Annotated[int | None, typer.Option(help="Simplify to about this many faces.")] = None,
-    scale: Annotated[float, typer.Option(help="Scale the mesh (object units: unit sphere).")] = 1.0,
+    foreground_ratio: opt.ForegroundRatio = opt.FOREGROUND_RATIO,
+    keep_framing: opt.KeepFraming = False,
+    color: opt.Color = True,
+    min_part_ratio: opt.MinPartRatio = opt.MIN_PART_RATIO,
+    faces: opt.Faces = None,
+    scale: opt.Scale = opt.SCALE,
     save_input: Annotated[
         str | None,
         typer.Option(
@@ -178,21 +153,8 @@ def reconstruct(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress, notes or summary on stderr.")] = False,
     threads: Annotated[int, typer.Option(help=_THREADS_HELP)] = 0,
     provider: Annotated[str, typer.Option(help="onnxruntime execution provider: cpu, cuda, coreml, dml.")] = "cpu",
-    precision: Annotated[
-        str,
-        typer.Option(
-            help="SDF network precision: fp32 (the reference) or int8 (faster "
-            "octree, mesh within quantisation error; docs/PERFORMANCE.md)."
-        ),
-    ] = "fp32",
-    spin: Annotated[
-        bool,
-        typer.Option(
-            "--spin/--no-spin",
-            help="Idle onnxruntime threads busy-wait for the next call (fastest alone); --no-spin "
-            "when other programs compete for the cores.",
-        ),
-    ] = True,
+    precision: opt.Precision = opt.PRECISION,
+    spin: opt.Spin = True,
     jobs: Annotated[
         int,
         typer.Option(
@@ -203,12 +165,12 @@ def reconstruct(
     model_dir: Annotated[
         str | None, typer.Option("--model", metavar="DIR", help="Model folder (default: the shipped model).")
     ] = None,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: opt.Debug = False,
 ):
     """Reconstruct meshes from images: disn reconstruct chair.png -o chair.obj"""
     from disn_cli.batch import RunSettings
     from disn_cli.batch import run as run_batch
-    from disn_cli.pipeline import Options, parse_camera_file
+    from disn_cli.pipeline import parse_camera_file
 
     if as_json and output == "-":
         raise UsageError("--json prints to stdout, which -o - already uses for the mesh")
@@ -219,22 +181,22 @@ def reconstruct(
     check_threads(threads)
     mask_path = _side_file(mask, "--mask")
     camera_path = _path(camera_file, "--camera")
-    options = Options(
+    options = opt.reconstruction_options(
         resolution=resolution,
         base_resolution=base_resolution,
         batch_points=batch_points,
         level=level,
         dense=dense,
         octree_bound=octree_bound,
-        foreground_ratio=None if keep_framing else foreground_ratio,
-        mask_path=mask_path,
-        camera_path=camera_path,
+        foreground_ratio=foreground_ratio,
+        keep_framing=keep_framing,
         color=color,
-        min_component_ratio=min_part_ratio,
+        min_part_ratio=min_part_ratio,
         faces=faces,
         scale=scale,
+        mask_path=mask_path,
+        camera_path=camera_path,
     )
-    options.validate()
     if camera_path is not None:
         parse_camera_file(camera_path)  # refused before any work
     if views:

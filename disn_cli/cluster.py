@@ -26,61 +26,75 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
+from disn_cli import cli_options as opt
 from disn_cli.errors import UsageError
 
 MESH_FORMATS = ("obj", "ply", "glb", "stl", "off")
 
 
 def batch(
-    inputs: list[str] = typer.Argument(
-        ..., metavar="INPUT...", help="Image files, folders (recursive), list files (.txt .csv .parquet) or URIs."
-    ),
-    output: str = typer.Option(
-        ..., "--output", "-o", help="Output folder or URI (file://, s3://, gs://...); results.jsonl goes there too."
-    ),
-    format: str = typer.Option("obj", "--format", "-f", help="Mesh format: obj, ply, glb, stl, off."),
-    ray_address: str | None = typer.Option(
-        None,
-        "--ray-address",
-        help="Join this Ray cluster (auto, ray://host:10001, host:port); default: start a local Ray.",
-    ),
-    num_cpus: int | None = typer.Option(None, help="CPUs of the local Ray (default: this machine's)."),
-    cpus_per_actor: int = typer.Option(1, help="CPU slot of one worker (its onnxruntime threads)."),
-    actors: int | None = typer.Option(None, help="Workers (default: the cluster's CPUs / --cpus-per-actor)."),
-    in_flight: int = typer.Option(2, help="Images queued per worker at most (backpressure)."),
-    max_attempts: int = typer.Option(3, help="Attempts per input; the same error twice ends them earlier."),
-    column: str | None = typer.Option(None, help="Column of a CSV/Parquet list file (default: input, path, uri...)."),
-    force: bool = typer.Option(False, "--force", help="Overwrite existing outputs."),
-    skip_existing: bool = typer.Option(
-        False, "--skip-existing", help="Skip inputs whose mesh exists (resume an interrupted run)."
-    ),
-    resolution: int = typer.Option(256, help="Cells per axis of the final grid."),
-    base_resolution: int | None = typer.Option(None, help="Cells per axis of the coarsest octree level."),
-    batch_points: int = typer.Option(8192, help="Points per SDF network call."),
-    level: float = typer.Option(0.0, help="Iso value of the surface (object units; >0 thickens)."),
-    dense: bool = typer.Option(False, "--dense", help="Evaluate the full grid instead of the octree."),
-    octree_bound: str = typer.Option("local", "--octree-bound", help="Octree refinement: 'local' or 'lipschitz'."),
-    foreground_ratio: float = typer.Option(0.8, help="Object size in the model image (longer side / image side)."),
-    keep_framing: bool = typer.Option(False, "--keep-framing", help="Do not re-crop the object."),
-    color: bool = typer.Option(True, "--color/--no-color", help="Vertex colours projected from the image."),
-    min_part_ratio: float = typer.Option(0.0, help="Drop parts smaller than this x the largest."),
-    faces: int | None = typer.Option(None, help="Simplify to about this many faces."),
-    scale: float = typer.Option(1.0, help="Scale the mesh (object units: unit sphere)."),
-    precision: str = typer.Option("fp32", help="SDF network precision: fp32 or int8."),
-    spin: bool = typer.Option(True, "--spin/--no-spin", help="Idle onnxruntime threads busy-wait (--no-spin: sleep)."),
-    model_dir: Path | None = typer.Option(
-        None, "--model", help="Model folder, at the same path on every node (default: the shipped model)."
-    ),
-    as_json: bool = typer.Option(False, "--json", help="Print each row of the results table to stdout."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    inputs: Annotated[
+        list[str],
+        typer.Argument(
+            metavar="INPUT...", help="Image files, folders (recursive), list files (.txt .csv .parquet) or URIs."
+        ),
+    ],
+    output: Annotated[
+        str,
+        typer.Option(
+            "--output", "-o", help="Output folder or URI (file://, s3://, gs://...); results.jsonl goes there too."
+        ),
+    ],
+    format: Annotated[str, typer.Option("--format", "-f", help="Mesh format: obj, ply, glb, stl, off.")] = "obj",
+    ray_address: Annotated[
+        str | None,
+        typer.Option(
+            "--ray-address",
+            help="Join this Ray cluster (auto, ray://host:10001, host:port); default: start a local Ray.",
+        ),
+    ] = None,
+    num_cpus: Annotated[int | None, typer.Option(help="CPUs of the local Ray (default: this machine's).")] = None,
+    cpus_per_actor: Annotated[int, typer.Option(help="CPU slot of one worker (its onnxruntime threads).")] = 1,
+    actors: Annotated[
+        int | None, typer.Option(help="Workers (default: the cluster's CPUs / --cpus-per-actor).")
+    ] = None,
+    in_flight: Annotated[int, typer.Option(help="Images queued per worker at most (backpressure).")] = 2,
+    max_attempts: Annotated[int, typer.Option(help="Attempts per input; the same error twice ends them earlier.")] = 3,
+    column: Annotated[
+        str | None, typer.Option(help="Column of a CSV/Parquet list file (default: input, path, uri...).")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing outputs.")] = False,
+    skip_existing: Annotated[
+        bool, typer.Option("--skip-existing", help="Skip inputs whose mesh exists (resume an interrupted run).")
+    ] = False,
+    resolution: opt.Resolution = opt.RESOLUTION,
+    base_resolution: opt.BaseResolution = None,
+    batch_points: opt.BatchPoints = opt.BATCH_POINTS,
+    level: opt.Level = opt.LEVEL,
+    dense: opt.Dense = False,
+    octree_bound: opt.OctreeBound = opt.OCTREE_BOUND,
+    foreground_ratio: opt.ForegroundRatio = opt.FOREGROUND_RATIO,
+    keep_framing: opt.KeepFraming = False,
+    color: opt.Color = True,
+    min_part_ratio: opt.MinPartRatio = opt.MIN_PART_RATIO,
+    faces: opt.Faces = None,
+    scale: opt.Scale = opt.SCALE,
+    precision: opt.Precision = opt.PRECISION,
+    spin: opt.Spin = True,
+    model_dir: Annotated[
+        Path | None,
+        typer.Option("--model", help="Model folder, at the same path on every node (default: the shipped model)."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print each row of the results table to stdout.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or summary on stderr.")] = False,
+    debug: opt.Debug = False,
 ):
     """Reconstruct many images on Ray workers: disn batch photos/ -o meshes/ [--ray-address auto]"""
     from disn_cli.cluster_run import run_batch
-    from disn_cli.pipeline import Options
 
     fmt = format.lower().lstrip(".")
     if fmt not in MESH_FORMATS:
@@ -88,20 +102,20 @@ def batch(
     _check_counts(cpus_per_actor, in_flight, max_attempts, actors, num_cpus)
     if ray_address is not None and num_cpus is not None:
         raise UsageError("--num-cpus sizes a local Ray; a cluster at --ray-address has its own")
-    options = Options(
+    options = opt.reconstruction_options(
         resolution=resolution,
         base_resolution=base_resolution,
         batch_points=batch_points,
         level=level,
         dense=dense,
         octree_bound=octree_bound,
-        foreground_ratio=None if keep_framing else foreground_ratio,
+        foreground_ratio=foreground_ratio,
+        keep_framing=keep_framing,
         color=color,
-        min_component_ratio=min_part_ratio,
+        min_part_ratio=min_part_ratio,
         faces=faces,
         scale=scale,
     )
-    options.validate()
     model_path, manifest = _checked_model(model_dir, precision)
     code = run_batch(
         inputs=inputs,

@@ -90,6 +90,41 @@ def test_version_and_help(disn):
     assert b"reconstruct" in disn("--help").stdout
 
 
+def test_reconstruct_and_batch_share_their_reconstruction_options():
+    """disn reconstruct and disn batch declare the reconstruction options once
+    (disn_cli/cli_options.py): the same flags, help texts and defaults, and those defaults are
+    pipeline.Options's."""
+    import dataclasses
+
+    import typer.main
+
+    from disn_cli import cli_options
+    from disn_cli.app import app
+    from disn_cli.pipeline import Options
+
+    group = typer.main.get_command(app)
+    params = {name: {p.name: p for p in group.commands[name].params} for name in ("reconstruct", "batch")}
+    shared = [
+        "resolution", "base_resolution", "batch_points", "level", "dense", "octree_bound", "foreground_ratio",
+        "keep_framing", "color", "min_part_ratio", "faces", "scale", "precision", "spin", "debug",
+    ]  # fmt: skip
+    for name in shared:
+        a, b = params["reconstruct"][name], params["batch"][name]
+        assert (a.opts, a.secondary_opts, a.default, a.help) == (b.opts, b.secondary_opts, b.default, b.help), name
+    defaults = {f.name: f.default for f in dataclasses.fields(Options)}
+    cli = {k: params["reconstruct"][k].default for k in shared}
+    cli["min_component_ratio"] = cli.pop("min_part_ratio")
+    for name, value in cli.items():
+        if name in defaults:
+            assert value == defaults[name], name
+    assert cli["foreground_ratio"] == cli_options.FOREGROUND_RATIO == defaults["foreground_ratio"]
+    # the one mapping onto Options
+    options = cli_options.reconstruction_options(**{k: params["batch"][k].default for k in shared[:12]})
+    assert options == Options()
+    framed = {**{k: params["batch"][k].default for k in shared[:12]}, "keep_framing": True}
+    assert cli_options.reconstruction_options(**framed).foreground_ratio is None
+
+
 def test_console_script_answers_version():
     script = shutil.which("disn") or shutil.which("disn", path=str(Path(sys.executable).parent))
     if script is None:

@@ -49,6 +49,7 @@ __all__ = [
     "f_score",
     "f_scores",
     "sample_surface",
+    "sample_surface_with_faces",
     "voxel_centres",
     "voxelize",
     "volume_iou",
@@ -109,8 +110,11 @@ def _as_vf(mesh) -> tuple[np.ndarray, np.ndarray]:
 # sampling and point-set distances
 
 
-def sample_surface(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int) -> np.ndarray:
-    """(count, 3) float64 points uniformly distributed over the mesh surface (by area).
+def sample_surface_with_faces(
+    vertices: np.ndarray, faces: np.ndarray, count: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """((count, 3) float64 points uniformly distributed over the mesh surface (by area), (count,)
+    int index of the face each lies on).
 
     vertices: (V, 3) in any frame (points come out in the same frame); faces: (F, 3) int.
     Deterministic for a given ``seed`` (numpy ``default_rng``).  Zero-area faces are never
@@ -132,7 +136,12 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, count: int, seed: in
     r1, r2 = rng.random((2, count))
     s = np.sqrt(r1)
     a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
-    return (1.0 - s)[:, None] * a + (s * (1.0 - r2))[:, None] * b + (s * r2)[:, None] * c
+    return (1.0 - s)[:, None] * a + (s * (1.0 - r2))[:, None] * b + (s * r2)[:, None] * c, face
+
+
+def sample_surface(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """The points of :func:`sample_surface_with_faces`: (count, 3) float64, uniform by area."""
+    return sample_surface_with_faces(vertices, faces, count, seed)[0]
 
 
 def _nn_distances(points_from: np.ndarray, points_to: np.ndarray) -> np.ndarray:

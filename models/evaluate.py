@@ -335,7 +335,24 @@ def independent_stats(rows: list[dict], label: str) -> dict | None:
         "paper_iou_pct": _mean(s["iou_pct"] for s in paper),
         "paper_cd_x1000": _mean(s["cd_x1000"] for s in paper),
         "d2d_px": _mean(r["d2d_px"] for r in sel),
+        "thickness_recall": thickness_stats([s.get("thickness_recall") for s in ok], failed),
     }
+
+
+def thickness_stats(per_view: list[dict | None], failed: int) -> dict | None:
+    """{bin: {"share", "recall"}}: the mean share of the ground truth's surface in each thickness
+    bin, and the mean recall over the views with at least 0.5 % of their surface in it (a failed
+    view counts recall 0 in every bin it has); None when no view has the breakdown."""
+    per_view = [t for t in per_view if t]
+    if not per_view:
+        return None
+    out = {}
+    for name in scoring.THICKNESS_BINS:
+        shares = [t[name]["share"] for t in per_view]
+        recalls = [t[name]["recall"] for t in per_view if t[name]["share"] >= 0.005]
+        n = len(recalls) + failed
+        out[name] = {"share": float(np.mean(shares)), "recall": float(np.sum(recalls) / n) if n else None, "n": n}
+    return out
 
 
 def group_rows(rows: list[dict], families: dict | None = None) -> dict[str, list[dict]]:
@@ -421,7 +438,39 @@ def markdown_independent(indep: dict, title: str) -> str:
                     f"{_f(st['paper_iou_pct'], '.1f')} | {_f(st['paper_cd_x1000'], '.2f')} | "
                     f"{_f(st['d2d_px'], '.2f')} |"
                 )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + markdown_thickness(indep)
+
+
+def markdown_thickness(indep: dict) -> str:
+    """Recall of the ground truth's surface by part thickness (scoring.recall_by_thickness), for
+    the mean and the thin-category mean of each split and camera."""
+    rows = []
+    for s, groups in indep.items():
+        for g in ("mean", "thin mean"):
+            for c, st in groups.get(g, {}).items():
+                t = st.get("thickness_recall")
+                if t:
+                    cells = [
+                        f"{_f(t[b]['recall'], '.3f')} ({100 * t[b]['share']:.0f} %)" for b in scoring.THICKNESS_BINS
+                    ]
+                    rows.append(f"| {s} | {g} | {c} | " + " | ".join(cells) + " |")
+    if not rows:
+        return ""
+    head = " | ".join(f"part {b} of the box" for b in scoring.THICKNESS_BINS)
+    return (
+        "\n".join(
+            [
+                "",
+                f"Surface recall at F@{scoring.THICKNESS_RECALL_PCT}% by part thickness (share of the ground truth's "
+                "surface in parentheses):",
+                "",
+                f"| split | group | camera | {head} |",
+                "|---|---|---|" + "---|" * len(scoring.THICKNESS_BINS),
+                *rows,
+            ]
+        )
+        + "\n"
+    )
 
 
 # ---------------------------------------------------------------------------------------------

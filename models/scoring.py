@@ -17,7 +17,12 @@ single-view 3D reconstruction networks learn?") with a volume IoU added:
 * F-score at 1 % and 2 % of the normalised ground truth's bounding-box diagonal (strict <);
 * extent ratio: the predicted mesh's bounding-box extents over the ground truth's, per axis
   (x, y, z) of the object frame, before normalisation (with the ground truth in the chosen
-  turn), the measure of a size bias.
+  turn), the measure of a size bias;
+* recall by part thickness (:func:`local_thickness`): the ground truth's surface samples binned
+  by the local thickness of the part they lie on (the distance along the inward normal to the
+  opposite wall, in normalised units), and per bin the share of samples and the fraction within
+  the F@2 % threshold of the prediction: where the missing surface sits (rods and poles, legs
+  and slats, panels, bulk).
 
 Meshes are ``(vertices (V, 3), faces (F, 3))`` in the object frame of :mod:`disn_cli.conventions`.
 """
@@ -38,6 +43,12 @@ SURFACE_POINTS = 10_000
 F_THRESHOLDS_PCT = (1, 2)
 #: Quarter turns about +Y tried.
 YAW_TURNS = (0, 1, 2, 3)
+#: Upper edges of the part-thickness bins, normalised units (the box's longest side is 1): rods,
+#: poles and wires; legs, slats and thin plates; panels and seats; bulk.
+THICKNESS_EDGES = (0.03, 0.06, 0.15)
+THICKNESS_BINS = ("<3%", "3-6%", "6-15%", ">=15%")
+#: F threshold (percent of the diagonal) of the recall by thickness.
+THICKNESS_RECALL_PCT = 2
 
 
 def yaw_rotation(quarter_turns: int) -> np.ndarray:
@@ -78,6 +89,36 @@ def _iou(a: np.ndarray, b: np.ndarray) -> float:
     return 1.0 if union == 0 else float(np.count_nonzero(a & b) / union)
 
 
+def local_thickness(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, face_ids: np.ndarray) -> np.ndarray:
+    """(N,) thickness of the part under each surface point: the distance from ``points`` (N, 3),
+    on faces ``face_ids`` (N,), along the face's inward normal to the next wall of the mesh
+    (embree ray casts); NaN where the ray leaves the mesh (an open or inverted part).  Units of
+    ``vertices``."""
+    import trimesh
+
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    inward = -np.asarray(mesh.face_normals)[face_ids]
+    origins = points + 1e-6 * inward
+    hits, rays, _ = mesh.ray.intersects_location(origins, inward, multiple_hits=False)
+    out = np.full(len(points), np.nan)
+    out[rays] = np.linalg.norm(hits - origins[rays], axis=1)
+    return out
+
+
+def recall_by_thickness(thickness: np.ndarray, d_gt: np.ndarray, threshold: float) -> dict:
+    """{bin: {"share": fraction of the samples in the bin, "recall": fraction of them nearer to
+    the prediction than ``threshold`` (None when the bin is empty)}} over THICKNESS_BINS."""
+    known = np.isfinite(thickness)
+    bins = np.digitize(thickness[known], THICKNESS_EDGES)
+    d = d_gt[known]
+    out = {}
+    for k, name in enumerate(THICKNESS_BINS):
+        sel = bins == k
+        n = int(np.count_nonzero(sel))
+        out[name] = {"share": n / max(1, len(d)), "recall": float(np.mean(d[sel] < threshold)) if n else None}
+    return out
+
+
 def _compare(pred_pts: np.ndarray, gt_pts0: np.ndarray, diagonal: float, yaw: bool) -> dict:
     """Chamfer / F-scores of normalised samples, best of the yaw turns of the ground truth."""
     tree_pred = cKDTree(pred_pts)
@@ -90,7 +131,7 @@ def _compare(pred_pts: np.ndarray, gt_pts0: np.ndarray, diagonal: float, yaw: bo
         if best is None or cd < best[0]:
             best = (cd, k, d_pred, d_gt)
     cd, k, d_pred, d_gt = best
-    out = {"chamfer_x100": 100.0 * float(cd), "yaw_turns": int(k)}
+    out = {"chamfer_x100": 100.0 * float(cd), "yaw_turns": int(k), "_d_gt": d_gt}
     for pct in F_THRESHOLDS_PCT:
         t = pct / 100.0 * diagonal
         precision, recall = float(np.mean(d_pred < t)), float(np.mean(d_gt < t))
@@ -116,15 +157,20 @@ def score(
     """The independent scores of a predicted mesh against the ground truth (module docstring).
 
     Returns {"iou_pct", "chamfer_x100", "f1_pct" (F at 1 %, in [0, 1]), "f2_pct",
-    "extent_ratio" [x, y, z], "yaw_turns"}.  ``yaw=False`` keeps the ground truth's turn.
+    "extent_ratio" [x, y, z], "yaw_turns", "thickness_recall" (:func:`recall_by_thickness`)}.
+    ``yaw=False`` keeps the ground truth's turn.
     """
     pv, pf = np.asarray(pred_vertices, np.float64), np.asarray(pred_faces, np.int64)
     gv, gf = np.asarray(gt_vertices, np.float64), np.asarray(gt_faces, np.int64)
     pn, _, _ = normalise_bbox(pv)
     gn, _, _ = normalise_bbox(gv)
     pred_pts = metrics.sample_surface(pn, pf, points, seed)
-    gt_pts = metrics.sample_surface(gn, gf, points, seed)
-    out = _compare(pred_pts, gt_pts, float(np.linalg.norm(np.ptp(gn, axis=0))), yaw)
+    gt_pts, gt_face_ids = metrics.sample_surface_with_faces(gn, gf, points, seed)
+    diagonal = float(np.linalg.norm(np.ptp(gn, axis=0)))
+    out = _compare(pred_pts, gt_pts, diagonal, yaw)
+    out["thickness_recall"] = recall_by_thickness(
+        local_thickness(gn, gf, gt_pts, gt_face_ids), out.pop("_d_gt"), THICKNESS_RECALL_PCT / 100.0 * diagonal
+    )
     k = out["yaw_turns"]
     centres = grid_centres(grid)
     out["iou_pct"] = 100.0 * _iou(occupancy(pn, pf, centres), occupancy(gn @ yaw_rotation(k).T, gf, centres))
@@ -149,5 +195,6 @@ def score_points(
     gn, _, _ = normalise_bbox(g)
     pred_pts = metrics.sample_surface(pn, pf, points, seed)
     out = _compare(pred_pts, gn, float(np.linalg.norm(np.ptp(gn, axis=0))), yaw)
+    out.pop("_d_gt")
     out["extent_ratio"] = _extent_ratio(pv, g, out["yaw_turns"])
     return out

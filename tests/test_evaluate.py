@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from disn_cli import metrics
 from models import evaluate, evaluate_suite, scoring
 from models.evaluate_real import SHARED
 
@@ -131,6 +132,30 @@ def test_score_different_shapes_and_points():
     assert 0 < s["f2_pct"] < 1 and s["chamfer_x100"] > 1
     p = scoring.score_points(box.vertices, box.faces, box.sample(20000, seed=1) * 3.0)
     assert p["f2_pct"] > 0.99 and p["extent_ratio"] == pytest.approx([1 / 3] * 3, rel=1e-2)
+
+
+def test_recall_by_thickness_finds_a_missing_thin_plate():
+    """A 2 %-thick plate under a cube: the plate's faces fall in the thinnest bin (with their
+    share of the area); a prediction without the plate recalls the bulk but not the plate."""
+    plate = trimesh.creation.box(extents=(1.0, 0.02, 1.0))
+    cube = trimesh.creation.box(extents=(0.3, 0.3, 0.3))
+    cube.apply_translation((0.0, 0.5, 0.0))
+    gt = trimesh.util.concatenate([plate, cube])
+    points, face_ids = metrics.sample_surface_with_faces(gt.vertices, gt.faces, 2000, 0)
+    thickness = scoring.local_thickness(gt.vertices, gt.faces, points, face_ids)
+    on_plate_faces = np.abs(np.abs(points[:, 1]) - 0.01) < 1e-9
+    assert np.allclose(thickness[on_plate_faces], 0.02, atol=1e-5)
+    assert np.allclose(thickness[points[:, 1] > 0.3], 0.3, atol=1e-5)
+    self_score = scoring.score(gt.vertices, gt.faces, gt.vertices, gt.faces)["thickness_recall"]
+    assert self_score["<3%"]["recall"] == 1.0 and self_score[">=15%"]["recall"] == 1.0
+    assert self_score["<3%"]["share"] == pytest.approx(2.0 / 2.62, abs=0.03) and self_score["3-6%"]["recall"] is None
+    # the same bounding box, the plate gone but for its four corners
+    corners = [trimesh.creation.box(extents=(0.05, 0.02, 0.05)) for _ in range(4)]
+    for c, (x, z) in zip(corners, [(-0.475, -0.475), (-0.475, 0.475), (0.475, -0.475), (0.475, 0.475)]):
+        c.apply_translation((x, 0.0, z))
+    pred = trimesh.util.concatenate([cube, *corners])
+    missing = scoring.score(pred.vertices, pred.faces, gt.vertices, gt.faces)["thickness_recall"]
+    assert missing["<3%"]["recall"] < 0.1 and missing[">=15%"]["recall"] > 0.5
 
 
 def test_occupancy_winding_number_soup():

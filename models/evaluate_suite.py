@@ -94,6 +94,7 @@ def run_calibration(args) -> dict:
             args,
             split=["val"],
             shapes=args.calibration_shapes,
+            shape_ids=None,  # the synthetic part's selection is not the calibration's
             views=args.calibration_views,
             level=level,
             cameras=["est"],
@@ -110,7 +111,7 @@ def run_calibration(args) -> dict:
 
 def run_real(args) -> dict:
     import_real_meshes(args.shared / "meshes", args.real_data)
-    ns = _eval_args(args, data=args.real_data, split=["all"], shapes=0, by_shape=True, yaw_align=True)
+    ns = _eval_args(args, data=args.real_data, split=["all"], shapes=0, shape_ids=None, by_shape=True, yaw_align=True)
     return evaluate.run(ns)
 
 

@@ -211,13 +211,16 @@ def _is_done(path: Path) -> bool:
         return False
 
 
-def _probe_folder(folder: Path, flag: str, named: Path | None = None) -> None:
+def _probe_folder(folder: Path, flag: str, named: Path | None = None, created: list[str] | None = None) -> None:
     """Create ``folder`` (and parents) and check that files can be created in it, before any
-    work: a destination that refuses files (read-only, /proc, permissions) fails at once."""
+    work: a destination that refuses files (read-only, /proc, permissions) fails at once.  The
+    folders it creates are added to ``created``."""
     from disn_cli import output
 
     try:
-        output.make_folders(folder)
+        made = output.make_folders(folder)
+        if created is not None:
+            created.extend(made)
     except FileExistsError:
         raise OutputError(f"{named or folder}: {folder} exists and is not a folder ({flag})") from None
     except OSError as exc:
@@ -248,7 +251,7 @@ def _probe(folder: Path, probe: Path) -> None:
             pass
 
 
-def _side_base(value: Path | None, flag: str, folder_mode: bool) -> Path | None:
+def _side_base(value: Path | None, flag: str, folder_mode: bool, created: list[str] | None = None) -> Path | None:
     """``--preview`` / ``--save-input``: a PNG file in single-file runs, a folder in folder
     runs (an existing file or a name ending in an image extension is refused there)."""
     if value is None:
@@ -261,11 +264,11 @@ def _side_base(value: Path | None, flag: str, folder_mode: bool) -> Path | None:
                 f"{flag} {value}: looks like a file, but a folder run writes one picture per input; "
                 f"give a folder (e.g. {value.with_suffix('')}/)"
             )
-        _probe_folder(value, flag)
+        _probe_folder(value, flag, created=created)
         return value
     if value.is_dir():
         raise UsageError(f"{flag} {value}: is a folder; give a PNG file name")
-    _probe_folder(value.parent, flag, value)
+    _probe_folder(value.parent, flag, value, created)
     return value
 
 
@@ -287,8 +290,10 @@ def plan_jobs(
     force: bool = False,
     skip_existing: bool = False,
     quiet: bool = False,
+    created: list[str] | None = None,
 ) -> Plan:
-    """Decide single-file / folder / stdout mode and every output path; check them all."""
+    """Decide single-file / folder / stdout mode and every output path; check them all.  The
+    folders that the checks create are added to ``created``."""
     from disn_cli.mesh import EXPORTERS, format_from_path
 
     if output == "":
@@ -314,7 +319,7 @@ def plan_jobs(
                 raise UsageError(f"--format {fmt} contradicts the extension of {out}")
             fmt = file_fmt
             jobs = [Job(items[0][0], items[0][1], out, items[0][2])]
-            _probe_folder(out.parent, "-o", out)
+            _probe_folder(out.parent, "-o", out, created)
         else:
             if out.exists() and not out.is_dir():
                 raise OutputError(f"{out}: exists and is not a folder; several inputs need an output folder")
@@ -324,10 +329,10 @@ def plan_jobs(
                     f"folder (e.g. -o {out.with_suffix('')}/ --format {out.suffix.lower().lstrip('.')})"
                 )
             fmt = fmt or "obj"
-            _probe_folder(out, "-o")
+            _probe_folder(out, "-o", created=created)
             jobs = _folder_jobs(items, out, fmt)
-    preview_base = _side_base(preview, "--preview", folder_mode)
-    input_base = _side_base(save_input, "--save-input", folder_mode)
+    preview_base = _side_base(preview, "--preview", folder_mode, created)
+    input_base = _side_base(save_input, "--save-input", folder_mode, created)
     for job in jobs:
         if folder_mode:
             job.preview = preview_base / f"{job.relative}_preview.png" if preview_base else None
@@ -743,11 +748,39 @@ class _Runner:
 
 
 def run(settings: RunSettings, options) -> int:
-    """Plan, check, reconstruct every job; returns the exit code."""
+    """Plan, check, reconstruct every job; returns the exit code.  A folder that the checks
+    created and that the run left empty (nothing written: failed, refused, interrupted) is
+    removed again."""
+    from disn_cli import output
+
+    created: list[str] = []
+    try:
+        return _run(settings, options, created)
+    finally:
+        output.remove_empty_folders(created)
+
+
+def _jobs_note(jobs: int, workers: int, inputs: int) -> str | None:
+    """The note when ``--jobs`` asks for more workers than :func:`worker_count` gives."""
+    if workers >= jobs or inputs == 0:
+        return None
+    cores = cpu_cores()
+    why = []
+    if inputs < jobs:
+        why.append(f"{inputs} input{'s' if inputs != 1 else ''} to reconstruct")
+    if cores < jobs:
+        why.append(f"{cores} core{'s' if cores != 1 else ''} here")
+    return (
+        f"--jobs {jobs} clamped to {workers} worker process{'es' if workers != 1 else ''}: "
+        f"at most one per input and one per core ({', '.join(why)})"
+    )
+
+
+def _run(settings: RunSettings, options, created: list[str]) -> int:
     from disn_cli import output
 
     s = settings
-    plan = plan_jobs(s.inputs, s.output, s.fmt, s.preview, s.save_input, s.force, s.skip_existing, s.quiet)
+    plan = plan_jobs(s.inputs, s.output, s.fmt, s.preview, s.save_input, s.force, s.skip_existing, s.quiet, created)
     if plan.folder_mode and (options.mask_path is not None or options.camera_path is not None) and len(plan.jobs) > 1:
         raise UsageError("--mask and --camera apply to one image; run them per image")
     stale = output.remove_stale_temps(
@@ -757,6 +790,9 @@ def run(settings: RunSettings, options) -> int:
         for p in stale:
             note_line(f"removed {p}, a temporary file left by an interrupted run")
     workers = worker_count(s.jobs, len(plan.jobs))
+    note = _jobs_note(s.jobs, workers, len(plan.jobs))
+    if note is not None and not s.quiet:
+        note_line(note)
     model = load_model(
         s.model_dir, s.threads if workers == 1 else model_threads(s.threads, workers), s.provider, s.precision, s.spin
     )

@@ -8,7 +8,9 @@ temporary file never outlives a failure that Python sees (an exception, SIGINT, 
 Temporary names are ``.<name>.<pid>-<8 hex>.tmp``, shortened so that they fit whenever the final
 name fits the file system's name limit.  A writer killed by SIGKILL leaves one behind; the pid in
 the name lets the next run recognise it as stale (no live process of that pid) and remove it:
-:func:`remove_stale_temps`.
+:func:`remove_stale_temps`.  Writers before 0.8 named them ``.<name>.<8 hex>.tmp`` (no pid, never
+shortened); one of those is stale once unmodified for :data:`OLD_TEMP_MIN_AGE_S` (a writer
+writes and renames its temporary within seconds).
 
 :class:`Commit` stages several files and publishes them together: the mesh first, then its side
 files, so that a failed mesh leaves no preview or input PNG behind.
@@ -20,6 +22,7 @@ import errno
 import os
 import re
 import secrets
+import time
 from collections.abc import Iterable
 
 from disn_cli.errors import OutputError
@@ -27,6 +30,11 @@ from disn_cli.errors import OutputError
 #: The name limit assumed where the file system does not say (Linux, macOS, Windows: 255).
 DEFAULT_NAME_MAX = 255
 _TEMP_RE = re.compile(r"^\.(?P<base>.+)\.(?P<pid>[0-9]+)-[0-9a-f]{8}\.tmp$", re.DOTALL)
+#: The temporaries of writers before 0.8: ``.<name>.<8 hex>.tmp``, no pid.
+_OLD_TEMP_RE = re.compile(r"^\.(?P<base>.+)\.[0-9a-f]{8}\.tmp$", re.DOTALL)
+#: An old-naming temporary unmodified this long (seconds) is stale: no pid tells whether its
+#: writer still runs.
+OLD_TEMP_MIN_AGE_S = 300
 
 
 def output_error(path: str | os.PathLike, exc: OSError, what: str = "file") -> OutputError:
@@ -86,6 +94,12 @@ def _own_temp(entry: str) -> tuple[str, int] | None:
     return (m.group("base"), int(m.group("pid"))) if m else None
 
 
+def _old_temp(entry: str) -> str | None:
+    """The final name when ``entry`` is a temporary name of the writers before 0.8, else None."""
+    m = _OLD_TEMP_RE.match(entry)
+    return m.group("base") if m else None
+
+
 def _pid_alive(pid: int) -> bool:
     if pid <= 0:
         return False
@@ -101,7 +115,9 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale_temps(paths: Iterable[str | os.PathLike]) -> list[str]:
     """Remove the temporary files that writers of ``paths`` left when killed (their pid is no
     longer running); returns the removed paths.  Only names of :func:`temp_name` whose base is
-    one of the final names (or its shortened form) are touched."""
+    one of the final names (or its shortened form) are touched, and names of the writers before
+    0.8 (``.<name>.<8 hex>.tmp``) whose name is one of the final names, once unmodified for
+    :data:`OLD_TEMP_MIN_AGE_S`."""
     by_dir: dict[str, set[str]] = {}
     for p in paths:
         directory, name = os.path.split(os.path.abspath(os.fspath(p)))
@@ -113,29 +129,47 @@ def remove_stale_temps(paths: Iterable[str | os.PathLike]) -> list[str]:
         except OSError:
             continue
         for entry in entries:
-            own = _own_temp(entry)
-            if own is None:
-                continue
-            base, pid = own
-            if base not in names and not any(n.startswith(base) and len(n) > len(base) for n in names):
-                continue
-            if base not in names and len(os.fsencode(entry)) < name_max(directory) - 8:
-                continue  # a shortened base only comes with a name near the limit
-            if pid == os.getpid() or _pid_alive(pid):
-                continue
             full = os.path.join(directory, entry)
-            try:
-                if os.path.isfile(full) and not os.path.islink(full):
-                    os.unlink(full)
-                    removed.append(full)
-            except OSError:
-                pass
+            if _is_stale(entry, names, directory, full) and _remove_file(full):
+                removed.append(full)
     return removed
 
 
-def make_folders(folder: str | os.PathLike) -> None:
+def _is_stale(entry: str, names: set[str], directory: str, full: str) -> bool:
+    """Whether folder entry ``entry`` is a stale temporary of one of the final ``names``."""
+    own = _own_temp(entry)
+    if own is None:
+        old_base = _old_temp(entry)
+        if old_base is None or old_base not in names:
+            return False
+        try:
+            return time.time() - os.lstat(full).st_mtime >= OLD_TEMP_MIN_AGE_S
+        except OSError:
+            return False
+    base, pid = own
+    if base not in names and not any(n.startswith(base) and len(n) > len(base) for n in names):
+        return False
+    if base not in names and len(os.fsencode(entry)) < name_max(directory) - 8:
+        return False  # a shortened base only comes with a name near the limit
+    return not (pid == os.getpid() or _pid_alive(pid))
+
+
+def _remove_file(full: str) -> bool:
+    """Unlink ``full`` when it is a regular file (never a link or a folder); whether it went."""
+    try:
+        if os.path.isfile(full) and not os.path.islink(full):
+            os.unlink(full)
+            return True
+    except OSError:
+        pass
+    return False
+
+
+def make_folders(folder: str | os.PathLike) -> list[str]:
     """``mkdir -p`` without recursion (a folder may be nested thousands of levels deep; pathlib's
-    and os.makedirs' recursion would run out of stack first).  Raises OSError like mkdir."""
+    and os.makedirs' recursion would run out of stack first).  Raises OSError like mkdir.
+    Returns the folders this call created, outermost first (not those another process made
+    meanwhile)."""
     folder = os.path.abspath(os.fspath(folder))
     missing = []
     while not os.path.isdir(folder):
@@ -146,12 +180,26 @@ def make_folders(folder: str | os.PathLike) -> None:
             break
         missing.append(folder)
         folder = parent
+    created = []
     for path in reversed(missing):
         try:
             os.mkdir(path)
         except FileExistsError:
             if not os.path.isdir(path):
                 raise
+        else:
+            created.append(path)
+    return created
+
+
+def remove_empty_folders(folders: Iterable[str | os.PathLike]) -> None:
+    """Remove those of ``folders`` (outermost first, as :func:`make_folders` returns them) that
+    are empty, innermost first: a folder with anything in it, or gone, is left as it is."""
+    for folder in reversed(list(folders)):
+        try:
+            os.rmdir(folder)
+        except OSError:
+            pass
 
 
 def fsync_dir(directory: str) -> None:

@@ -168,6 +168,52 @@ def test_jobs_are_bounded_by_the_inputs_and_the_cores(models, tmp_path):
     assert "one per core" in " ".join(help_text.split())
 
 
+def test_clamped_jobs_are_said_once(models, tmp_path):
+    """--jobs above the inputs or the cores: one note on stderr says to what and why (none with
+    --quiet, none when --jobs fits)."""
+    src = _folder(tmp_path / "src", 2)
+    proc = _run(models, "reconstruct", src, "-o", tmp_path / "out", "--jobs", "64")
+    err = text(proc.stderr)
+    assert proc.returncode == 0, err
+    notes = [ln for ln in err.splitlines() if "--jobs" in ln]
+    workers = min(2, _cores())
+    assert len(notes) == 1, err
+    assert notes[0].startswith(f"disn: note: --jobs 64 clamped to {workers} worker process"), notes
+    assert "2 inputs to reconstruct" in notes[0] and f"{_cores()} core" in notes[0], notes
+    quiet = _run(models, "reconstruct", src, "-o", tmp_path / "out", "--jobs", "64", "--force", "-q")
+    assert quiet.returncode == 0 and "--jobs" not in text(quiet.stderr), text(quiet.stderr)
+    fits = _run(models, "reconstruct", src / "im0.png", "-o", tmp_path / "one.obj", "--jobs", "1")
+    assert fits.returncode == 0 and "--jobs" not in text(fits.stderr), text(fits.stderr)
+    single = _run(models, "reconstruct", src / "im0.png", "-o", tmp_path / "two.obj", "--jobs", "2")
+    assert "--jobs 2 clamped to 1 worker process: " in text(single.stderr), text(single.stderr)
+
+
+def test_a_failed_run_leaves_no_folder_it_created(models, tmp_path):
+    """The checks before the work create the output folders; a run that writes nothing removes
+    those it created and left empty, never a folder that was there before or has files."""
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not an image")
+    assert_one_error(_run(models, "reconstruct", bad, "-o", tmp_path / "new" / "deeper" / "out.obj"), 3)
+    assert not (tmp_path / "new").exists()
+    proc = _run(models, "reconstruct", bad, "-o", tmp_path / "m" / "out.obj", "--preview", tmp_path / "p" / "p.png")
+    assert_one_error(proc, 3)
+    assert not (tmp_path / "m").exists() and not (tmp_path / "p").exists()
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    assert_one_error(_run(models, "reconstruct", bad, "-o", kept / "sub" / "out.obj"), 3)
+    assert kept.is_dir() and list(kept.iterdir()) == []
+    # a folder run whose every input fails: its new output folder goes too
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "a.png").write_bytes(b"not an image")
+    assert _run(models, "reconstruct", src, "-o", tmp_path / "outs", "-q").returncode == 1
+    assert not (tmp_path / "outs").exists()
+    # a run that writes keeps its folder
+    good = _img(tmp_path / "good")
+    assert _run(models, "reconstruct", good, "-o", tmp_path / "made" / "out.obj").returncode == 0
+    assert_valid_mesh(tmp_path / "made" / "out.obj")
+
+
 # ------------------------------------------------------------------ 4. stdin size
 
 
@@ -495,6 +541,37 @@ def test_stale_temporaries_are_removed_and_empty_outputs_redone(models, tmp_path
     assert_valid_mesh(out / "im1.obj")
     msg = assert_one_error(_run(models, "reconstruct", src, "-o", out, "--skip-existing", "--force"), 2)
     assert "--force" in msg and "--skip-existing" in msg
+
+
+def test_stale_temporaries_of_the_older_naming_are_removed(models, tmp_path):
+    """Writers before 0.8 named temporaries ``.<name>.<8 hex>.tmp`` (no pid): one beside a
+    planned output, unmodified for OLD_TEMP_MIN_AGE_S, is stale; a fresh one (its writer may
+    still run), one of another name, and anything not exactly that pattern stay."""
+    from disn_cli.output import OLD_TEMP_MIN_AGE_S
+
+    src = _folder(tmp_path / "src", 1)
+    out = tmp_path / "out"
+    out.mkdir()
+    old = time.time() - OLD_TEMP_MIN_AGE_S - 60
+    stale = out / ".im0.obj.0123abcd.tmp"
+    kept = [
+        out / ".im0.obj.89abcdef.tmp",  # fresh
+        out / ".other.obj.0123abcd.tmp",  # not a planned output
+        out / ".im0.obj.0123ABCD.tmp",  # upper-case hex: not the project's
+        out / ".im0.obj.0123abc.tmp",  # 7 hex digits
+        out / ".im0.obj.0123abcd.tmp.bak",
+        out / "im0.obj.0123abcd.tmp",  # not hidden
+    ]
+    for p in (stale, *kept):
+        p.write_bytes(b"x")
+        if p != kept[0]:
+            os.utime(p, (old, old))
+    proc = _run(models, "reconstruct", src, "-o", out)
+    err = text(proc.stderr)
+    assert proc.returncode == 0, err
+    assert not stale.exists() and f"removed {stale}" in err
+    assert all(p.read_bytes() == b"x" for p in kept), [p.name for p in kept if not p.exists()]
+    assert_valid_mesh(out / "im0.obj")
 
 
 # ------------------------------------------------------------------ 13. checks before the work

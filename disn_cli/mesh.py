@@ -78,8 +78,6 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     the mesh is always watertight.  Raises :class:`MeshError` when nothing is inside or nothing
     is outside at that level.
     """
-    from skimage.measure import marching_cubes
-
     grid = np.asarray(sdf_grid)
     if grid.ndim != 3 or len(set(grid.shape)) != 1 or grid.shape[0] < 2:
         raise ValueError(f"sdf_grid must be (n, n, n) with n >= 2, got {grid.shape}")
@@ -87,7 +85,26 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     if not np.isfinite(level):
         raise UsageError(f"--level must be a finite number, got {level}")
     n = grid.shape[0]
+    inside, all_finite, far = _inside_and_far_value(grid, level)
+    lo, hi = _inside_box(inside, n, level)
+    del inside
+    padded = _padded_crop(grid, lo, hi, level, far, all_finite)
+    verts, faces = _march(padded, level)
+    del padded
+    # Padded crop index -> grid index (caps land a hair outside [0, n - 1]: clamp onto the cube).
+    index = np.clip(verts.astype(np.float64) - 1.0 + lo, 0.0, n - 1.0)
+    vertices = cv.grid_to_object(index, n)
+    faces = np.asarray(faces, dtype=np.int64)
+    # The mesh is closed and encloses {sdf < level}: outward winding <=> positive volume.
+    # (Checked at run time rather than trusting marching_cubes' gradient_direction naming.)
+    if _signed_volume(vertices, faces) < 0:
+        faces = faces[:, [0, 2, 1]]
+    return Mesh(vertices.astype(np.float32), faces)
 
+
+def _inside_and_far_value(grid: np.ndarray, level: float) -> tuple[np.ndarray, bool, float]:
+    """(the inside nodes ``grid < level``, whether every value is finite, the far value of the
+    padding); MeshError when nothing is inside or nothing is outside."""
     # two passes when every value is finite (min / max are then finite too: NaN and inf would
     # carry into them), the full checks otherwise; compared in the grid's own dtype, as the
     # masks below are (a float32 grid against 0.7 compares with float32(0.7))
@@ -114,10 +131,15 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     spread = 1.0
     if values.size:
         spread = max(abs(high_value - level), abs(low_value - level), 1.0)
-    far = min(1e4 * spread, 1e30)
-    # Only the box around the inside nodes, one node wider, can hold triangles (every cell with
-    # an inside corner lies in it; the nodes outside it are all outside): marching cubes runs on
-    # that crop (same faces, vertices to float32 rounding; ~30 % less time at 256^3, a chair).
+    return inside, all_finite, min(1e4 * spread, 1e30)
+
+
+def _inside_box(inside: np.ndarray, n: int, level: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi): the box of grid nodes around the inside nodes, one node wider on each side.
+
+    Only that box can hold triangles (every cell with an inside corner lies in it; the nodes
+    outside it are all outside): marching cubes runs on that crop (same faces, vertices to
+    float32 rounding; ~30 % less time at 256^3, a chair)."""
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
     for axis in range(3):
@@ -125,7 +147,15 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
         if rows.size == 0:  # nothing inside after all (can only be float rounding of the level)
             raise MeshError(f"no surface at level {level:g}: the predicted field is all outside; try another --level")
         lo[axis], hi[axis] = max(int(rows[0]) - 1, 0), min(int(rows[-1]) + 2, n)
-    del inside
+    return lo, hi
+
+
+def _padded_crop(
+    grid: np.ndarray, lo: np.ndarray, hi: np.ndarray, level: float, far: float, all_finite: bool
+) -> np.ndarray:
+    """The crop ``grid[lo:hi]`` as float32, padded with one layer of outside nodes (``level +
+    far``), NaN and +inf made outside and -inf inside, and nodes exactly at the level nudged
+    outside."""
     crop = grid[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
     padded = np.full(tuple(int(x) + 2 for x in crop.shape), level + far, dtype=np.float32)
     padded[1:-1, 1:-1, 1:-1] = crop
@@ -139,6 +169,13 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
     on_level = inner == np.float32(level)
     if on_level.any():
         inner[on_level] = np.nextafter(np.float32(level), np.float32(np.inf))
+    return padded
+
+
+def _march(padded: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    """Marching cubes on the padded crop: (vertices in padded-crop index units, faces);
+    MeshError when it finds no surface."""
+    from skimage.measure import marching_cubes
 
     try:
         verts, faces, _, _ = marching_cubes(padded, level)
@@ -146,21 +183,11 @@ def extract_surface(sdf_grid: np.ndarray, level: float = 0.0) -> Mesh:
         raise MeshError(
             f"no surface at level {level:g}: the predicted field is all inside/outside; try another --level"
         ) from exc
-    del padded
     if len(faces) == 0:
         raise MeshError(
             f"no surface at level {level:g}: the predicted field is all inside/outside; try another --level"
         )
-
-    # Padded crop index -> grid index (caps land a hair outside [0, n - 1]: clamp onto the cube).
-    index = np.clip(verts.astype(np.float64) - 1.0 + lo, 0.0, n - 1.0)
-    vertices = cv.grid_to_object(index, n)
-    faces = np.asarray(faces, dtype=np.int64)
-    # The mesh is closed and encloses {sdf < level}: outward winding <=> positive volume.
-    # (Checked at run time rather than trusting marching_cubes' gradient_direction naming.)
-    if _signed_volume(vertices, faces) < 0:
-        faces = faces[:, [0, 2, 1]]
-    return Mesh(vertices.astype(np.float32), faces)
+    return verts, faces
 
 
 def _signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:

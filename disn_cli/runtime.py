@@ -136,6 +136,22 @@ class ImageFeatures:
         return ImageFeatures([(1 - t) * a + t * b for a, b in zip(self.arrays, other.arrays)])
 
 
+def _providers(provider: str) -> list[str]:
+    """onnxruntime providers for ``--provider`` (the CPU one as the fallback of any other);
+    UsageError when unknown or not in this onnxruntime."""
+    import onnxruntime as ort
+
+    name = PROVIDERS.get(provider.lower())
+    if name is None:
+        raise UsageError(f"--provider {provider!r}: unknown; choose from {', '.join(PROVIDERS)}")
+    if name not in ort.get_available_providers():
+        raise UsageError(
+            f"--provider {provider}: not available in this onnxruntime "
+            f"(available: {', '.join(ort.get_available_providers())})"
+        )
+    return [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
+
+
 class Model:
     """The three ONNX sessions of a model directory, created once and reused."""
 
@@ -156,8 +172,6 @@ class Model:
         docs/PERFORMANCE.md).
         ``precision``: the point part to run, a key of :data:`POINT_FILES` (int8: faster, values
         within ~1e-2 of fp32's; docs/PERFORMANCE.md)."""
-        import onnxruntime as ort
-
         self.directory = Path(directory) if directory else DEFAULT_MODEL_DIR
         if precision not in POINT_FILES:
             raise UsageError(f"--precision {precision!r}: unknown; choose from {', '.join(POINT_FILES)}")
@@ -170,33 +184,46 @@ class Model:
                 f"--precision {precision}: {self.directory} has no {precision} point part "
                 f"({self.files['sdf_points']}); re-export the model with python -m export.onnx_export"
             )
-        name = PROVIDERS.get(provider.lower())
-        if name is None:
-            raise UsageError(f"--provider {provider!r}: unknown; choose from {', '.join(PROVIDERS)}")
-        if name not in ort.get_available_providers():
-            raise UsageError(
-                f"--provider {provider}: not available in this onnxruntime "
-                f"(available: {', '.join(ort.get_available_providers())})"
-            )
-        providers = [name] if name == "CPUExecutionProvider" else [name, "CPUExecutionProvider"]
+        providers = _providers(provider)
         self.spinning = bool(spinning)
-        options = session_options(threads, spinning)
         #: role ("pose", "sdf_image", "sdf_points") -> onnxruntime session
-        self.sessions = {}
-        for role, file in self.files.items():
+        self.sessions = self._load_sessions(session_options(threads, spinning), providers)
+        self._check_conventions()
+        self._read_metadata()
+        self._check_inputs()
+        self._check_roles()
+        self._point_inputs = [i.name for i in self.sessions["sdf_points"].get_inputs()]
+
+    def _path(self, role: str) -> Path:
+        """The file of ``role``'s session."""
+        return self.directory / self.files[role]
+
+    def _load_sessions(self, options, providers: list[str]) -> dict:
+        """One onnxruntime session per role (ModelError when a file does not load)."""
+        import onnxruntime as ort
+
+        sessions = {}
+        for role in self.files:
             try:
-                self.sessions[role] = ort.InferenceSession(str(self.directory / file), options, providers=providers)
+                sessions[role] = ort.InferenceSession(str(self._path(role)), options, providers=providers)
             except Exception as exc:  # onnxruntime raises its own exception types
                 raise ModelError(
-                    f"{self.directory / file}: cannot load ({str(exc).splitlines()[0]}); re-export the model"
+                    f"{self._path(role)}: cannot load ({str(exc).splitlines()[0]}); re-export the model"
                 ) from None
+        return sessions
+
+    def _check_conventions(self) -> None:
+        """Every loaded file was exported with this disn's conventions."""
         for role, session in self.sessions.items():
             version = session.get_modelmeta().custom_metadata_map.get("conventions_version")
             if version != cv.CONVENTIONS_VERSION:
                 raise ModelError(
-                    f"{self.directory / self.files[role]}: conventions metadata {version!r} != "
+                    f"{self._path(role)}: conventions metadata {version!r} != "
                     f"{cv.CONVENTIONS_VERSION!r}; re-export it with this disn"
                 )
+
+    def _read_metadata(self) -> None:
+        """The point part's metadata: image size, intrinsics, variant; the manifest's multiview."""
         meta = self.sessions["sdf_points"].get_modelmeta().custom_metadata_map
         self.metadata = meta
         try:
@@ -206,11 +233,14 @@ class Model:
                 raise ValueError
         except (KeyError, ValueError, TypeError):
             raise ModelError(
-                f"{self.directory / self.files['sdf_points']}: missing or invalid intrinsics / "
+                f"{self._path('sdf_points')}: missing or invalid intrinsics / "
                 "image_size_px metadata; re-export the model"
             ) from None
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
+
+    def _check_inputs(self) -> None:
+        """Each session takes the graph inputs of its role."""
         expected = {
             "pose": ({"image"}, {"image"}),
             "sdf_image": ({"image"}, {"image"}),
@@ -220,17 +250,18 @@ class Model:
             names = {i.name for i in self.sessions[role].get_inputs()}
             if not required <= names <= allowed:
                 raise ModelError(
-                    f"{self.directory / self.files[role]}: unexpected inputs {sorted(names)}; "
-                    "not a disn model (re-export it)"
+                    f"{self._path(role)}: unexpected inputs {sorted(names)}; not a disn model (re-export it)"
                 )
-        # each file must be what its role needs: a pose file swapped with the image part (both
-        # take an image) would otherwise load and give nonsense
+
+    def _check_roles(self) -> None:
+        """Each file is what its role needs (declared role, outputs): a pose file swapped with the
+        image part (both take an image) would otherwise load and give nonsense."""
         for role, session in self.sessions.items():
             declared = session.get_modelmeta().custom_metadata_map.get("role")
             outputs = [o.name for o in session.get_outputs()]
             if declared is not None and declared != role:
                 raise ModelError(
-                    f"{self.directory / self.files[role]}: declares the role {declared!r}, not {role!r}; "
+                    f"{self._path(role)}: declares the role {declared!r}, not {role!r}; "
                     "the model files are mixed up (re-export the model)"
                 )
             ok = {
@@ -240,10 +271,9 @@ class Model:
             }[role]
             if not ok:
                 raise ModelError(
-                    f"{self.directory / self.files[role]}: unexpected outputs {outputs} for {role}; "
+                    f"{self._path(role)}: unexpected outputs {outputs} for {role}; "
                     "the model files are mixed up (re-export the model)"
                 )
-        self._point_inputs = [i.name for i in self.sessions["sdf_points"].get_inputs()]
 
     @staticmethod
     def _nchw(image: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ Gradients are clipped to norm ``--clip-grad``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -114,6 +115,11 @@ class TrainConfig:
     augment: bool = _opt(False, "appearance augmentation (background, colour jitter, blur, JPEG, noise)")
     framing: bool = _opt(False, "re-crop views as the CLI frames its input, K transformed to match (SDF network only)")
     foreground_ratio: float = _opt(0.8, "--framing: object's longer side / image side (the CLI's default)")
+    validate_only: bool = _opt(
+        False,
+        "train nothing: print the validation metrics of the run folder's checkpoint.pt as JSON (the same subset "
+        "and metrics as in training; copy another run's checkpoint there to compare on this data)",
+    )
 
 
 def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
@@ -687,6 +693,13 @@ def main(argv=None) -> int:
     cfg = parse_args(argv)
     if not cfg.data:
         raise SystemExit("--data is required")
+    if cfg.validate_only:
+        if not (Path(cfg.out) / "checkpoint.pt").exists():
+            raise SystemExit(f"--validate-only: no {Path(cfg.out) / 'checkpoint.pt'}")
+        with contextlib.redirect_stdout(sys.stderr):  # stdout holds the JSON alone
+            trainer = Trainer(cfg)
+        print(json.dumps({"step": trainer.step, "val_items": len(trainer.val_indices), **trainer.validate()}))
+        return 0
     Trainer(cfg).run()
     return 0
 

@@ -2,6 +2,7 @@
 position), selection of best.pt, frozen BatchNorm, validation subset, corrupt checkpoints, DDP."""
 
 import csv
+import json
 import math
 import os
 import subprocess
@@ -164,6 +165,24 @@ def test_resume_continues_step_schedule_and_best(tiny_dataset, tmp_path):  # noq
     assert best["opt_sdf"] is None and best["best"]["metric"] == "val_sdf_l1"
     values = [float(r["val_sdf_l1"]) for r in b]
     assert best["step"] == 2 * (1 + int(np.argmin(values))) and best["best"]["value"] == pytest.approx(min(values))
+
+
+def test_validate_only_reports_the_checkpoints_metrics(tiny_dataset, tmp_path, capsys):  # noqa: F811
+    from models.train import main
+
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit, match="no .*checkpoint.pt"):
+        main(["--data", str(tiny_dataset), "--out", str(out), "--validate-only"])
+    trainer = Trainer(_args(tiny_dataset, out, "--steps", "2"))
+    trainer.run()
+    expected = trainer.validate()
+    capsys.readouterr()
+    common = ["--data", str(tiny_dataset), "--out", str(out), "--preset", "tiny", "--val-items", "4"]
+    common += ["--points", "128", "--surface-points", "64"]
+    assert main([*common, "--validate-only"]) == 0
+    reported = json.loads(capsys.readouterr().out)
+    assert reported["step"] == 2 and reported["val_sdf_l1"] == pytest.approx(expected["val_sdf_l1"], rel=1e-6)
+    assert _log(out)[-1]["step"] == "2"  # nothing trained
 
 
 def test_workers_give_the_same_batches(tiny_dataset, tmp_path):  # noqa: F811

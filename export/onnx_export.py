@@ -526,7 +526,8 @@ def combined_state(checkpoint: Path, pose_checkpoint: Path | None = None) -> dic
         **state,
         "pose_config": pose_state["pose_config"],
         "pose_state": pose_state["pose_state"],
-        "pose_step": pose_state["step"],
+        # a combined checkpoint (the shipped one) records its pose network's own step
+        "pose_step": pose_state.get("pose_step", pose_state["step"]),
     }
 
 

@@ -358,3 +358,17 @@ def test_committed_analytic_models_equal_a_fresh_build(tmp_path):
         assert names == sorted(p.name for p in fresh.iterdir()), shape
         for name in names:
             assert (COMMITTED_DIR / shape / name).read_bytes() == (fresh / name).read_bytes(), (shape, name)
+
+
+def test_combined_state_keeps_the_pose_networks_own_step(tmp_path):
+    """The camera network taken from a combined checkpoint (the shipped one) keeps its own step."""
+    from export.onnx_export import combined_state
+
+    sdf = {"step": 5200, "sdf_config": {}, "sdf_state": {}, "pose_config": None, "pose_state": None}
+    shipped = {"step": 16824, "pose_step": 19348, "pose_config": {"hidden": 1}, "pose_state": {}}
+    pose_run = {"step": 2500, "pose_config": {"hidden": 2}, "pose_state": {}}
+    for name, state in (("sdf", sdf), ("shipped", shipped), ("pose_run", pose_run)):
+        torch.save(state, tmp_path / f"{name}.pt")
+    combined = combined_state(tmp_path / "sdf.pt", tmp_path / "shipped.pt")
+    assert combined["step"] == 5200 and combined["pose_step"] == 19348 and combined["pose_config"] == {"hidden": 1}
+    assert combined_state(tmp_path / "sdf.pt", tmp_path / "pose_run.pt")["pose_step"] == 2500

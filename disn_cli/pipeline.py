@@ -127,11 +127,16 @@ class Result:
         }
 
 
-def prepare(source, name: str, options: Options, size_px: int, seconds: dict | None = None) -> Prepared:
+def prepare(
+    source, name: str, options: Options, size_px: int, seconds: dict | None = None, reframe_known_camera: bool = False
+) -> Prepared:
     """Load, find the object, crop/recentre/resize onto the training background.
 
-    ``seconds``: when given, receives the wall time of "load" (decode) and "preprocess" (mask,
-    crop, resize)."""
+    With a camera file (``options.camera_path``) the framing is kept (the image padded and
+    resized only) unless ``reframe_known_camera`` (a model trained on re-cropped views,
+    ``Model.reframes_known_cameras``): then it is re-cropped as without one, and
+    :func:`read_camera_file` moves K with the crop.  ``seconds``: when given, receives the wall
+    time of "load" (decode) and "preprocess" (mask, crop, resize)."""
     t = time.perf_counter()
     loaded = image.load_image(source, name=name)
     t_loaded = time.perf_counter()
@@ -147,7 +152,7 @@ def prepare(source, name: str, options: Options, size_px: int, seconds: dict | N
             f"{loaded.name}: image is {w}x{h} px, smaller than the model's {size_px} px input; "
             "the reconstruction sees little detail"
         )
-    ratio = None if options.camera_path is not None else options.foreground_ratio
+    ratio = None if options.camera_path is not None and not reframe_known_camera else options.foreground_ratio
     rgb, model_mask, framing = image.prepare_model_input(loaded, mask, ratio, size_px)
     if seconds is not None:
         seconds["load"] = t_loaded - t
@@ -324,7 +329,9 @@ def reconstruct_prepared(
 def reconstruct(model: Model, source, name: str, options: Options, progress=None) -> Result:
     """Image file/bytes -> Result (mesh in the object frame, camera, counts, stage timings)."""
     first: dict = {}
-    prepared = prepare(source, name, options, model.image_size_px, seconds=first)
+    prepared = prepare(
+        source, name, options, model.image_size_px, seconds=first, reframe_known_camera=model.reframes_known_cameras
+    )
     result = reconstruct_prepared(model, prepared, options, progress)
     result.seconds = {**first, **result.seconds}
     return result

@@ -238,6 +238,10 @@ class Model:
             ) from None
         self.variant = meta.get("variant", "two-stream")
         self.multiview = self.manifest.get("multiview", False)
+        # a network trained on views re-cropped as the CLI frames its input (models.train
+        # --framing) sees that framing with a known camera too (K follows the crop)
+        framing = self.manifest.get("input_framing")
+        self.reframes_known_cameras = bool(isinstance(framing, dict) and framing.get("reframed"))
 
     def _check_inputs(self) -> None:
         """Each session takes the graph inputs of its role."""

@@ -512,7 +512,17 @@ def export_checkpoint(
         image_size_px,
         training_steps=state["step"],
         pose_training_steps=pose_steps,
+        input_framing=input_framing(state.get("train_config") or {}),
     )
+
+
+def input_framing(train_config: dict) -> dict:
+    """The manifest's record of the images the SDF network was trained on: re-cropped as the CLI
+    frames its input (``--framing``, with K transformed to match) or as rendered.  The CLI then
+    re-crops also when a camera is given (disn_cli.runtime.Model.reframes_known_cameras)."""
+    if train_config.get("framing"):
+        return {"reframed": True, "foreground_ratio": float(train_config.get("foreground_ratio", 0.8))}
+    return {"reframed": False}
 
 
 def combined_state(checkpoint: Path, pose_checkpoint: Path | None = None) -> dict:

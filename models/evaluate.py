@@ -269,9 +269,15 @@ def evaluate_view(
             try:
                 if label == "est":
                     result = reconstruct_prepared(model, prepared_est, est_options, RT=RT_est)
-                else:  # the CLI's --camera path: the framing is kept, K comes from the file
+                else:  # the CLI's --camera path: K from the file, moved with any re-crop
                     gt_options = Options(**{**vars(options), "camera_path": cam_file})
-                    prepared_gt = prepare(path, shape_dir.name, gt_options, model.image_size_px)
+                    prepared_gt = prepare(
+                        path,
+                        shape_dir.name,
+                        gt_options,
+                        model.image_size_px,
+                        reframe_known_camera=model.reframes_known_cameras,
+                    )
                     result = reconstruct_prepared(model, prepared_gt, gt_options)
             except MeshError:
                 row[label] = None  # no surface: a failure in the tables

@@ -129,7 +129,15 @@ def evaluate_car_views(model: Model, car_dir: Path, resolution: int = 128, level
                     else:
                         gt_options = Options(**{**vars(options), "camera_path": cam_file})
                         result = reconstruct_prepared(
-                            model, prepare(path, path.stem, gt_options, model.image_size_px), gt_options
+                            model,
+                            prepare(
+                                path,
+                                path.stem,
+                                gt_options,
+                                model.image_size_px,
+                                reframe_known_camera=model.reframes_known_cameras,
+                            ),
+                            gt_options,
                         )
                 except MeshError:
                     row[label] = None

@@ -874,6 +874,36 @@ def test_preview(disn, models, images, tmp_path):
     assert all_files(tmp_path) == ["mesh.ply", "preview.png"]  # refused before any work: no m2.ply
 
 
+def test_a_model_trained_on_reframed_views_reframes_with_a_known_camera(disn, models, images, tmp_path):
+    """A model whose manifest records re-cropped training views (models.train --framing) gets the
+    CLI's re-crop with --camera too, and K moves with the crop: the disc (half the image wide)
+    is zoomed to the 0.8 foreground ratio, the focal length grows by that zoom, and the camera
+    still projects the object's centre onto the centre of the re-cropped image."""
+    model = Path(shutil.copytree(models["sphere"], tmp_path / "reframing"))
+    manifest = json.loads((model / "manifest.json").read_text())
+    manifest["input_framing"] = {"reframed": True, "foreground_ratio": 0.8}
+    (model / "manifest.json").write_text(json.dumps(manifest))
+    w, h = Image.open(images["disc_png"]).size
+    K, RT = camera.from_r2n2(100.0, 20.0, 0.0, 0.9, image_size=max(w, h), object_scale=cv.VIEW_SCALE)
+    K[0, 2], K[1, 2] = w / 2, h / 2
+    cam_file = tmp_path / "cam.json"
+    cam_file.write_text(json.dumps({"K": K.tolist(), "RT": RT.tolist()}))
+    records = {}
+    for name, model_dir in (("kept", models["sphere"]), ("reframed", model)):
+        proc = disn(
+            "reconstruct", images["disc_png"], "-o", tmp_path / f"{name}.obj", "--model", model_dir,
+            "--resolution", 32, "--camera", cam_file, "--json",
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        (records[name],) = json_lines(proc.stdout)
+    kept, reframed = (np.asarray(records[k]["camera"]["K"]) for k in ("kept", "reframed"))
+    assert np.allclose(kept, cv.intrinsics(cv.IMAGE_SIZE_PX), atol=1e-6)
+    # the disc spans about 100 of the 200 px: a crop of about 100 / 0.8 px instead of the whole 200
+    assert reframed[0, 0] / kept[0, 0] == pytest.approx(200 / (103 / 0.8), rel=0.04)
+    centre = reframed @ np.asarray(records["reframed"]["camera"]["RT"]) @ np.array([0.0, 0.0, 0.0, 1.0])
+    assert centre[:2] / centre[2] == pytest.approx([cv.IMAGE_SIZE_PX / 2] * 2, abs=1.5)
+
+
 def test_camera_file(disn, models, images, tmp_path):
     w, h = Image.open(images["disc_png"]).size
     K, RT = camera.from_r2n2(100.0, 20.0, 0.0, 0.9, image_size=max(w, h), object_scale=cv.VIEW_SCALE)

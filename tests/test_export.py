@@ -372,3 +372,10 @@ def test_combined_state_keeps_the_pose_networks_own_step(tmp_path):
     combined = combined_state(tmp_path / "sdf.pt", tmp_path / "shipped.pt")
     assert combined["step"] == 5200 and combined["pose_step"] == 19348 and combined["pose_config"] == {"hidden": 1}
     assert combined_state(tmp_path / "sdf.pt", tmp_path / "pose_run.pt")["pose_step"] == 2500
+
+
+def test_the_manifest_records_the_training_framing():
+    from export.onnx_export import input_framing
+
+    assert input_framing({"framing": True, "foreground_ratio": 0.8}) == {"reframed": True, "foreground_ratio": 0.8}
+    assert input_framing({"framing": False}) == {"reframed": False} == input_framing({})

@@ -15,8 +15,10 @@ pins one tested point inside them.
    falls outside pyproject's bounds (pip cannot resolve);
 2. without the lock: a fresh resolve inside pyproject's bounds.  Every package whose fresh
    version differs from its pin is listed; with ``--strict`` (or ``DISN_LOCK_STRICT=1``) any
-   such difference fails too.  CI runs the strict form.  A newer release inside the bounds means:
-   run ``write``, run the tests, commit the new lock.
+   such difference fails too.  CI runs the plain form: an unpinned, stale or out-of-bounds lock
+   fails it, drift is printed (a release on the registry after a commit must not fail that
+   commit's CI).  A newer release inside the bounds means: run ``write``, run the tests, commit
+   the new lock.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ EXTRAS = "train,dev,simplify,ray"
 BASE_REQUIREMENTS = ["torch==2.13.0"]
 HEADER = (
     "# The lock: exact versions of every package an install of disn (all extras) resolves to.\n"
-    "# Written by `python scripts/lock.py write`; checked in CI by `python scripts/lock.py check --strict`.\n"
+    "# Written by `python scripts/lock.py write`; checked in CI by `python scripts/lock.py check`.\n"
     "# Use with: pip install -c constraints.txt ...\n"
 )
 

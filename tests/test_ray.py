@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import secrets
 import signal
 import socket
 import subprocess
@@ -105,8 +106,14 @@ _TEMP_DIRS: dict[str, str] = {}
 
 @pytest.fixture(scope="module")
 def ray_cluster():
-    """Address of a two-node local Ray cluster (head: 2 CPUs, worker node: 1 CPU)."""
+    """Address of a two-node local Ray cluster (head: 2 CPUs, worker node: 1 CPU), with token
+    authentication as Ray starts clusters: one token, made here, shared by the nodes and, through
+    RAY_AUTH_TOKEN_PATH, by every driver the tests start."""
     temp_dir = tempfile.mkdtemp(prefix="disn-ray-", dir="/tmp")  # short: Ray's socket paths
+    monkey = pytest.MonkeyPatch()
+    token = Path(temp_dir) / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    monkey.setenv("RAY_AUTH_TOKEN_PATH", str(token))
     env = disn_env()
     env["RAY_USAGE_STATS_ENABLED"] = "0"
     port, dash, *agents = _free_ports(10)
@@ -131,6 +138,7 @@ def ray_cluster():
         yield f"127.0.0.1:{port}"
     finally:
         _stop_cluster(temp_dir)
+        monkey.undo()
         shutil.rmtree(temp_dir, ignore_errors=True)
 
 

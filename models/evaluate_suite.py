@@ -57,9 +57,9 @@ def _selection_label(meta: dict) -> str:
 
 def object_categories() -> list[str]:
     """The procedural object categories (the category-free "freeform" shapes left out)."""
-    from models.shapes import CATEGORIES
+    from models.shapes import OBJECT_CATEGORIES
 
-    return [c for c in CATEGORIES if c != "freeform"]
+    return list(OBJECT_CATEGORIES)
 
 
 def run_synthetic(args) -> dict:

@@ -450,12 +450,33 @@ def camera_loss(RT_pred, RT_gt, points) -> torch.Tensor:
     return ((a - b) ** 2).sum(-1).mean()
 
 
-def camera_errors(RT_pred, RT_gt, K, points) -> tuple[torch.Tensor, torch.Tensor]:
-    """Per-sample (d_3D, d_2D px): mean camera-space distance and mean reprojection error."""
+def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points, image_size_px: int) -> torch.Tensor:
+    """L_cam for re-cropped views, whose true camera is (K_gt = A K, RT_gt) while the camera
+    network's RT is read with the fixed model intrinsics K_model (as the CLI does).
+
+    No lookat RT under K_model reproduces A K exactly, so the loss is what the CLI needs: the
+    mean squared reprojection error of the (B, N, 3) object-frame points in image-size units,
+    plus the camera-space rotation term of :func:`camera_loss` (translation left out: the crop
+    changes the apparent distance, not the viewing direction).  K_model (3, 3) or (B, 3, 3);
+    K_gt (B, 3, 3)."""
+    K_model = K_model.expand(RT_pred.shape[0], 3, 3)
+    uv_pred = project_points(points, K_model, RT_pred)
+    uv_gt = project_points(points, K_gt, RT_gt)
+    reprojection = (((uv_pred - uv_gt) / image_size_px) ** 2).sum(-1).mean()
+    rotation = ((points @ (RT_pred[:, :, :3] - RT_gt[:, :, :3]).transpose(1, 2)) ** 2).sum(-1).mean()
+    return reprojection + rotation
+
+
+def camera_errors(RT_pred, RT_gt, K, points, K_pred=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-sample (d_3D, d_2D px): mean camera-space distance and mean reprojection error.
+
+    ``K_pred``: intrinsics the predicted RT is read with (default ``K``, the true camera's);
+    re-cropped views pass the fixed model intrinsics, their d_2D then measured in the crop."""
     a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
     b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
     d3 = (a - b).norm(dim=-1).mean(1)
-    d2 = (project_points(points, K, RT_pred) - project_points(points, K, RT_gt)).norm(dim=-1).mean(1)
+    K_pred = K if K_pred is None else K_pred.expand_as(K)
+    d2 = (project_points(points, K_pred, RT_pred) - project_points(points, K, RT_gt)).norm(dim=-1).mean(1)
     return d3, d2
 
 

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from disn_cli import conventions as cv
 from models.dataset import ShapeViews
 from models.encoders import load_imagenet_weights
 from models.networks import (
@@ -47,10 +48,12 @@ from models.networks import (
     SDFNet,
     camera_errors,
     camera_loss,
+    camera_loss_reframed,
     lite0_encoder,
     sdf_loss,
     slim_encoder,
 )
+from models.shapes import CATEGORY_FREE, OBJECT_CATEGORIES
 
 PRESETS = ("slim", "lite0", "paper", "tiny")
 #: Splits a run never trains on (held-out shape families).
@@ -111,9 +114,18 @@ class TrainConfig:
     val_views: int = _opt(4, "validation views per shape, a seeded uniform draw; 0 = all views")
     checkpoint_every_s: float = _opt(300.0, "checkpoint at least this often")
     max_views: int = _opt(0, "use at most this many views per shape; 0 = all")
+    categories: str = _opt(
+        "",
+        "train and validate on these categories only (comma-separated); default: all, and for --train pose the "
+        "object categories (category-free shapes have no canonical frame for a camera to learn)",
+    )
     workers: int = _opt(1, "DataLoader worker processes (image decoding, augmentation); 0 = in the training process")
     augment: bool = _opt(False, "appearance augmentation (background, colour jitter, blur, JPEG, noise)")
-    framing: bool = _opt(False, "re-crop views as the CLI frames its input, K transformed to match (SDF network only)")
+    framing: bool = _opt(
+        False,
+        "re-crop views as the CLI frames its input, K transformed to match (the camera network, which reads its RT "
+        "with the fixed model K, then learns the reprojection of the crop)",
+    )
     foreground_ratio: float = _opt(0.8, "--framing: object's longer side / image side (the CLI's default)")
     validate_only: bool = _opt(
         False,
@@ -303,8 +315,6 @@ class Trainer:
         self.rank = int(os.environ.get("RANK", "0"))
         if cfg.split_train in HELD_OUT_SPLITS:
             raise SystemExit(f"--split-train {cfg.split_train}: a held-out split is never trained on")
-        if cfg.framing and cfg.train != "sdf":
-            raise SystemExit("--framing changes K, which the camera network does not see: use it with --train sdf")
         if self.world > 1:
             torch.distributed.init_process_group("gloo")
         if cfg.threads:
@@ -317,9 +327,19 @@ class Trainer:
         self.pose_cfg = pose_cfg if cfg.train in ("pose", "both") else None
         self.sdf_net = SDFNet(self.sdf_cfg) if self.sdf_cfg else None
         self.pose_net = PoseNet(self.pose_cfg) if self.pose_cfg else None
+        # the intrinsics the CLI reads the camera network's RT with (the export's K)
+        self.pose_K = torch.tensor(cv.intrinsics(pose_cfg.image_size_px), dtype=torch.float32)
         self.opt_sdf = optimiser(self.sdf_net, cfg) if self.sdf_net else None
         self.opt_pose = optimiser(self.pose_net, cfg) if self.pose_net else None
-        data = {"max_views": cfg.max_views or None, "framing": cfg.framing, "foreground_ratio": cfg.foreground_ratio}
+        categories = [c for c in cfg.categories.split(",") if c] or None
+        if categories is None and cfg.train == "pose":
+            categories = list(OBJECT_CATEGORIES)
+        data = {
+            "max_views": cfg.max_views or None,
+            "framing": cfg.framing,
+            "foreground_ratio": cfg.foreground_ratio,
+            "categories": categories,
+        }
         self.train_set = ShapeViews(
             cfg.data, cfg.split_train, cfg.points, cfg.surface_points, cfg.seed, augment=cfg.augment, **data
         )
@@ -475,6 +495,12 @@ class Trainer:
         opt.step()
         return float(norm)
 
+    def has_frame(self, category: torch.Tensor) -> torch.Tensor:
+        """(B,) bool of a batch's category indices: False for category-free shapes, whose
+        arbitrary frame gives the camera network nothing to learn or be scored on (--train both)."""
+        free = [i for i, c in enumerate(self.train_set.categories) if c in CATEGORY_FREE]
+        return ~torch.isin(category, torch.tensor(free, dtype=category.dtype))
+
     def train_step(self, batch: dict) -> dict:
         losses = {}
         if self.sdf_net is not None:
@@ -489,10 +515,18 @@ class Trainer:
             self.pose_net.train()
             if self.frozen_bn(self.pose_net):
                 freeze_batch_norm(self.pose_net.encoder)
-            out = self.ddp_pose(batch["image"])
-            loss = camera_loss(out["RT"], batch["RT"], batch["surface_points"])
-            losses["cam_grad_norm"] = self._update(self.pose_net, self.opt_pose, loss)
-            losses["cam_loss"] = loss.item()
+            keep = self.has_frame(batch["category"])
+            if keep.any():
+                b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points")}
+                out = self.ddp_pose(b["image"])
+                if self.cfg.framing:
+                    loss = camera_loss_reframed(
+                        out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"], self.pose_cfg.image_size_px
+                    )
+                else:
+                    loss = camera_loss(out["RT"], b["RT"], b["surface_points"])
+                losses["cam_grad_norm"] = self._update(self.pose_net, self.opt_pose, loss)
+                losses["cam_loss"] = loss.item()
         return losses
 
     @torch.no_grad()
@@ -517,9 +551,11 @@ class Trainer:
             if self.pose_net is not None:
                 self.pose_net.eval()
                 RT = self.pose_net(b["image"])["RT"]
-                e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"])
-                d3 += e3.tolist()
-                d2 += e2.tolist()
+                K_pred = self.pose_K if self.cfg.framing else None
+                e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred)
+                framed = self.has_frame(b["category"])
+                d3 += e3[framed].tolist()
+                d2 += e2[framed].tolist()
         if l1:
             metrics["val_sdf_l1"] = float(np.average(l1, weights=weights))
         if sign:

@@ -15,6 +15,7 @@ from models.networks import (
     SDFNet,
     camera_errors,
     camera_loss,
+    camera_loss_reframed,
     lite0_encoder,
     project_points,
     rotation_from_6d,
@@ -137,6 +138,16 @@ def test_losses():
     moved = RT.clone()
     moved[:, 2, 3] += 0.1
     assert camera_loss(moved, RT, pts).item() == pytest.approx(0.01, rel=1e-5)
+    # re-cropped views: zero only where the model K and the crop's K agree; a crop that doubles
+    # the object's size is matched better by a closer camera than by the true one
+    pts = torch.rand(2, 40, 3) - 0.5
+    assert camera_loss_reframed(RT, K[0], RT, K, pts, 137).item() < 1e-10
+    crop = torch.tensor([[1.5, 0.0, -34.25], [0.0, 1.5, -34.25], [0.0, 0.0, 1.0]]) @ K  # centre kept
+    closer = RT.clone()
+    closer[:, 2, 3] /= 1.5
+    assert camera_loss_reframed(closer, K[0], RT, crop, pts, 137) < camera_loss_reframed(RT, K[0], RT, crop, pts, 137)
+    d2_closer = camera_errors(closer, RT, crop, pts, K_pred=K[0])[1]
+    assert (d2_closer < camera_errors(RT, RT, crop, pts, K_pred=K[0])[1]).all()
     gt = torch.tensor([[0.005, 0.05]])
     pred = cv.SDF_SCALE * gt + torch.tensor([[0.1, 0.1]])
     # near sample weighted 4, far 1: mean(4 * 0.1, 1 * 0.1)

@@ -18,6 +18,7 @@ from models.train import (
     PRESETS,
     TrainConfig,
     Trainer,
+    collate,
     load_checkpoint,
     lr_factor,
     parse_args,
@@ -213,8 +214,27 @@ def test_held_out_splits_are_never_trained_on(tiny_dataset, tmp_path):  # noqa: 
     for split in ("heldout", "test"):
         with pytest.raises(SystemExit, match="held-out"):
             Trainer(_args(tiny_dataset, tmp_path, "--split-train", split))
-    with pytest.raises(SystemExit, match="--train sdf"):
-        Trainer(_args(tiny_dataset, tmp_path, "--framing"))
+
+
+def test_the_camera_network_trains_on_reframed_views(tiny_dataset, tmp_path):  # noqa: F811
+    """--framing with the camera network: its loss and validation d_2D read the prediction with
+    the fixed model K against the crop's K (what the CLI does), so the true camera is not a
+    zero-error prediction there."""
+    trainer = Trainer(_args(tiny_dataset, tmp_path, "--steps", "2", "--train", "pose", "--framing"))
+    trainer.run()
+    assert load_checkpoint(tmp_path / "checkpoint.pt")["train_config"]["framing"]
+    batch = collate([trainer.val_set.item(i, 0) for i in trainer.val_indices[:4]])
+    assert not torch.allclose(batch["K"], trainer.pose_K.expand(len(batch["K"]), 3, 3))
+    metrics = trainer.validate()
+    assert np.isfinite(metrics["val_d2d_px"]) and metrics["val_d2d_px"] > 0
+
+
+def test_categories_limit_the_splits_and_category_free_shapes_train_no_camera(tiny_dataset, tmp_path):  # noqa: F811
+    trainer = Trainer(_args(tiny_dataset, tmp_path, "--categories", "chair", "--steps", "1"))
+    assert trainer.train_set.shape_ids and {s.split("/")[0] for s in trainer.train_set.shape_ids} == {"chair"}
+    assert {s.split("/")[0] for s in trainer.val_set.shape_ids} <= {"chair"}  # a category's val may be empty
+    trainer.train_set.categories = ["chair", "freeform", "table"]
+    assert trainer.has_frame(torch.tensor([0, 1, 2, 1])).tolist() == [True, False, True, False]
 
 
 def test_pose_only_and_shift_head(tiny_dataset, tmp_path):  # noqa: F811

@@ -21,9 +21,18 @@ Everything is reproducible from (category, seed): the random stream is
 Modules: ``primitives`` (solids), ``materials`` (colours), ``builder`` (the coloured part
 collector :class:`~models.shapes.builder.Assembly`), ``parts`` (part builders shared by several
 categories), one module per category with ``build(rng, assembly) -> variant``, and ``registry``
-(``CATEGORIES``, ``SYNSET_IDS``, ``GENERATORS``, ``make_shape``).
+(``CATEGORIES``, ``OBJECT_CATEGORIES``, ``CATEGORY_FREE``, ``SYNSET_IDS``, ``GENERATORS``,
+``make_shape``).
 """
 
-from models.shapes.registry import CATEGORIES, GENERATORS, SYNSET_IDS, make_shape, shape_rng
+from models.shapes.registry import (
+    CATEGORIES,
+    CATEGORY_FREE,
+    GENERATORS,
+    OBJECT_CATEGORIES,
+    SYNSET_IDS,
+    make_shape,
+    shape_rng,
+)
 
-__all__ = ["CATEGORIES", "GENERATORS", "SYNSET_IDS", "make_shape", "shape_rng"]
+__all__ = ["CATEGORIES", "CATEGORY_FREE", "GENERATORS", "OBJECT_CATEGORIES", "SYNSET_IDS", "make_shape", "shape_rng"]

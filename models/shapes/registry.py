@@ -47,6 +47,12 @@ CATEGORIES: tuple[str, ...] = (
     "watercraft",
 )
 
+#: Categories without a canonical frame (their front, hence the yaw of a camera, is arbitrary):
+#: the camera network is not trained on them; the SDF network, given the true camera, is.
+CATEGORY_FREE: tuple[str, ...] = ("freeform",)
+#: The object categories: ShapeNet's 13 (3D-R2N2 set).
+OBJECT_CATEGORIES: tuple[str, ...] = tuple(c for c in CATEGORIES if c not in CATEGORY_FREE)
+
 
 #: ShapeNet Core synset (WordNet offset) of each category, as in 3D-R2N2's 13-class split; "freeform"
 #: is no ShapeNet category and its id is its name (not 8 digits, so no ShapeNet folder matches it).

@@ -1,5 +1,6 @@
 """Training speed: samples/s of one optimiser step, plain vs fast (split-weight, projected-map)
-SDF decoder, slim, lite0 and paper presets, on this machine's cores.  A preset may name the
+SDF decoder, slim, lite0 and paper presets, and of the camera network in contiguous vs
+channels-last layout, on this machine's cores.  A preset may name the
 encoder's input size: lite0:224 (the lite0 preset at 224 px; default 137).
 
     python bench/bench_train.py [--steps 4] [--points 1024 2048] [--presets slim lite0 lite0:224 paper]
@@ -21,7 +22,7 @@ from bench.common import machine, table  # noqa: E402
 from disn_cli import camera  # noqa: E402
 from disn_cli import conventions as cv  # noqa: E402
 from models.networks import PoseNet, SDFNet, camera_loss, sdf_loss  # noqa: E402
-from models.train import TrainConfig, network_configs  # noqa: E402
+from models.train import TrainConfig, freeze_batch_norm, network_configs  # noqa: E402
 
 
 def step_seconds(net, batch, points, fast, steps):
@@ -36,6 +37,27 @@ def step_seconds(net, batch, points, fast, steps):
     for _ in range(steps + 1):
         t = time.perf_counter()
         loss = sdf_loss(net(images, K, RT, pts, fast=fast), gt, net.config.variant)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times[1:]))
+
+
+def pose_step_seconds(pose, batch, layout, steps):
+    """Median seconds of a camera-network step (frozen-BN training mode as models.train for a
+    pretrained encoder) with images in ``layout``."""
+    opt = torch.optim.Adam(pose.parameters(), 1e-4)
+    images = torch.rand(batch, 3, 137, 137).contiguous(memory_format=layout)
+    _, RT = camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)
+    RT = torch.tensor(RT, dtype=torch.float32)[None].repeat(batch, 1, 1)
+    pose.train()
+    if pose.config.encoder.pretrained:
+        freeze_batch_norm(pose.encoder)
+    times = []
+    for _ in range(steps + 1):
+        t = time.perf_counter()
+        loss = camera_loss(pose(images)["RT"], RT, torch.rand(batch, 512, 3))
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -60,21 +82,11 @@ def main() -> None:
             for fast in (False, True):
                 s = step_seconds(net, args.batch, points, fast, args.steps)
                 rows.append([preset, points, "fast" if fast else "plain", s, args.batch / s, args.batch * points / s])
-        pose = PoseNet(pose_cfg)
-        opt = torch.optim.Adam(pose.parameters(), 1e-4)
-        images = torch.rand(args.batch, 3, 137, 137)
-        _, RT = camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)
-        RT = torch.tensor(RT, dtype=torch.float32)[None].repeat(args.batch, 1, 1)
-        times = []
-        for _ in range(args.steps + 1):
-            t = time.perf_counter()
-            loss = camera_loss(pose(images)["RT"], RT, torch.rand(args.batch, 512, 3))
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            times.append(time.perf_counter() - t)
-        s = float(np.median(times[1:]))
-        rows.append([preset, "-", "pose net", s, args.batch / s, "-"])
+        for layout in (torch.contiguous_format, torch.channels_last):  # models.train: channels-last for lite0
+            torch.manual_seed(0)
+            s = pose_step_seconds(PoseNet(pose_cfg).to(memory_format=layout), args.batch, layout, args.steps)
+            form = "pose net" + (", channels-last" if layout == torch.channels_last else "")
+            rows.append([preset, "-", form, s, args.batch / s, "-"])
     print(f"Machine: {machine()}; torch {torch.__version__}, {torch.get_num_threads()} threads; batch {args.batch}\n")
     print(table(["preset", "points/image", "form", "s/step", "images/s", "points/s"], rows))
 

@@ -359,6 +359,10 @@ class Trainer:
                 if net is not None and net.config.encoder.pretrained:
                     load_imagenet_weights(net.encoder.backbone)
         self.ddp_sdf = self._wrap(self.sdf_net)
+        if self.pose_net is not None and self.pose_net.config.encoder.arch == "lite0":
+            # depthwise convolutions on the CPU: a lite0 camera step (batch 16, 137 px, 2 cores)
+            # took 0.53 s in channels-last layout against 0.79 s contiguous (bench/bench_train.py)
+            self.pose_net.to(memory_format=torch.channels_last)
         self.ddp_pose = self._wrap(self.pose_net)
         self.stop_requested = False
         self._batches = None
@@ -495,6 +499,12 @@ class Trainer:
         opt.step()
         return float(norm)
 
+    def pose_input(self, images: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) images in the camera network's memory layout (channels-last for lite0)."""
+        if self.pose_net.config.encoder.arch == "lite0":
+            return images.contiguous(memory_format=torch.channels_last)
+        return images
+
     def has_frame(self, category: torch.Tensor) -> torch.Tensor:
         """(B,) bool of a batch's category indices: False for category-free shapes, whose
         arbitrary frame gives the camera network nothing to learn or be scored on (--train both)."""
@@ -518,7 +528,7 @@ class Trainer:
             keep = self.has_frame(batch["category"])
             if keep.any():
                 b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points")}
-                out = self.ddp_pose(b["image"])
+                out = self.ddp_pose(self.pose_input(b["image"]))
                 if self.cfg.framing:
                     loss = camera_loss_reframed(
                         out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"], self.pose_cfg.image_size_px
@@ -550,7 +560,7 @@ class Trainer:
                 sign.append(((field_pred < 0) == (b["sdf"] < 0)).float().mean().item())
             if self.pose_net is not None:
                 self.pose_net.eval()
-                RT = self.pose_net(b["image"])["RT"]
+                RT = self.pose_net(self.pose_input(b["image"]))["RT"]
                 K_pred = self.pose_K if self.cfg.framing else None
                 e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred)
                 framed = self.has_frame(b["category"])

@@ -99,6 +99,9 @@ class PoseConfig:
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
     hidden: int = 512
     parametrisation: str = "lookat"  # lookat: 6D rotation + distance ratio (+ shift); free: 6D + t
+    # lookat: the distance is CAMERA_DISTANCE_UNIT x a ratio in this range (the code's 0.6-1.0
+    # covers the renders; a view re-cropped as the CLI does is seen up to ~2.3x closer)
+    distance_ratio_range: tuple[float, float] = (0.6, 1.0)
     predict_shift: bool = False  # the code's shift head, for off-centre ("hard") views
     image_size_px: int = cv.IMAGE_SIZE_PX
 
@@ -397,8 +400,8 @@ class PoseNet(nn.Module):
     """Image -> camera.  forward(images (B,3,H,W)) -> dict with RT (B, 3, 4) and the raw heads.
 
     ``lookat``: the camera looks at the object's origin from distance 1.75 x ratio,
-    ratio = sigmoid * 0.4 + 0.6 (the code's variant), so t = (0, 0, d) (+ R shift with the
-    shift head); ``free``: t is regressed directly (the paper).
+    ratio = sigmoid in ``distance_ratio_range`` (the code's 0.6-1.0 by default), so
+    t = (0, 0, d) (+ R shift with the shift head); ``free``: t is regressed directly (the paper).
     RT includes conventions.VIEW_SCALE: RT = [VIEW_SCALE R | t].
     """
 
@@ -426,7 +429,8 @@ class PoseNet(nn.Module):
         R = rotation_from_6d(out[:, :6])
         B = images.shape[0]
         if self.config.parametrisation == "lookat":
-            ratio = torch.sigmoid(out[:, 6]) * 0.4 + 0.6
+            low, high = self.config.distance_ratio_range
+            ratio = torch.sigmoid(out[:, 6]) * (high - low) + low
             t = torch.zeros(B, 3, dtype=out.dtype, device=out.device)
             t = t + torch.stack(
                 [torch.zeros_like(ratio), torch.zeros_like(ratio), cv.CAMERA_DISTANCE_UNIT * ratio], dim=1
@@ -450,21 +454,25 @@ def camera_loss(RT_pred, RT_gt, points) -> torch.Tensor:
     return ((a - b) ** 2).sum(-1).mean()
 
 
-def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points, image_size_px: int) -> torch.Tensor:
-    """L_cam for re-cropped views, whose true camera is (K_gt = A K, RT_gt) while the camera
-    network's RT is read with the fixed model intrinsics K_model (as the CLI does).
+def reframed_camera(RT_gt, K_model, K_gt) -> torch.Tensor:
+    """(B, 3, 4) rigid camera that, read with the fixed model intrinsics K_model (3, 3), sees a
+    re-cropped view as its true camera (K_gt = A K_model, RT_gt) does: the crop's zoom ``s``
+    brings the object ``s`` times closer and its shift moves the object's centre across the
+    image; the rotation is kept.  With ``M = K_model^-1 A K_model``: t' = M t / s (exact for the
+    object's centre, up to perspective across its depth).  No lookat network reaches the shift,
+    which the crop keeps small (it centres the object)."""
+    A = K_gt @ torch.linalg.inv(K_model).expand_as(K_gt)
+    M = torch.linalg.inv(K_model).expand_as(K_gt) @ A @ K_model.expand_as(K_gt)
+    t = (M @ RT_gt[:, :, 3:4]) / A[:, 0:1, 0:1]
+    return torch.cat([RT_gt[:, :, :3], t], dim=2)
 
-    No lookat RT under K_model reproduces A K exactly, so the loss is what the CLI needs: the
-    mean squared reprojection error of the (B, N, 3) object-frame points in image-size units,
-    plus the camera-space rotation term of :func:`camera_loss` (translation left out: the crop
-    changes the apparent distance, not the viewing direction).  K_model (3, 3) or (B, 3, 3);
-    K_gt (B, 3, 3)."""
-    K_model = K_model.expand(RT_pred.shape[0], 3, 3)
-    uv_pred = project_points(points, K_model, RT_pred)
-    uv_gt = project_points(points, K_gt, RT_gt)
-    reprojection = (((uv_pred - uv_gt) / image_size_px) ** 2).sum(-1).mean()
-    rotation = ((points @ (RT_pred[:, :, :3] - RT_gt[:, :, :3]).transpose(1, 2)) ** 2).sum(-1).mean()
-    return reprojection + rotation
+
+def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points) -> torch.Tensor:
+    """L_cam for re-cropped views (true camera K_gt = A K, RT_gt) whose predicted RT the CLI reads
+    with the fixed model intrinsics K_model (3, 3): :func:`camera_loss` against
+    :func:`reframed_camera`.  (A loss on the reprojection alone lets an unsure network shrink the
+    object by moving the camera away; this camera-space one does not.)"""
+    return camera_loss(RT_pred, reframed_camera(RT_gt, K_model, K_gt), points)
 
 
 def camera_errors(RT_pred, RT_gt, K, points, K_pred=None) -> tuple[torch.Tensor, torch.Tensor]:

@@ -156,6 +156,10 @@ def network_configs(cfg: TrainConfig) -> tuple[SDFConfig, PoseConfig]:
         raise ValueError(f"unknown preset {cfg.preset!r}: {' | '.join(PRESETS)}")
     if cfg.input_px:
         sdf.encoder.input_size_px = pose.encoder.input_size_px = cfg.input_px
+    if cfg.framing:
+        # re-cropped views of data/v2 are seen from 0.76-1.36 x the unit distance (5-95 %), a
+        # third of them nearer than the renders' nearest (0.6 x 1.75 = 1.05)
+        pose.distance_ratio_range = (0.3, 1.0)
     return sdf, pose
 
 
@@ -530,9 +534,7 @@ class Trainer:
                 b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points")}
                 out = self.ddp_pose(self.pose_input(b["image"]))
                 if self.cfg.framing:
-                    loss = camera_loss_reframed(
-                        out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"], self.pose_cfg.image_size_px
-                    )
+                    loss = camera_loss_reframed(out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"])
                 else:
                     loss = camera_loss(out["RT"], b["RT"], b["surface_points"])
                 losses["cam_grad_norm"] = self._update(self.pose_net, self.opt_pose, loss)

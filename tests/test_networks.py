@@ -18,6 +18,7 @@ from models.networks import (
     camera_loss_reframed,
     lite0_encoder,
     project_points,
+    reframed_camera,
     rotation_from_6d,
     sdf_loss,
 )
@@ -119,6 +120,12 @@ def test_pose_net_outputs_a_valid_lookat_camera():
     assert ((out["ratio"] >= 0.6) & (out["ratio"] <= 1.0)).all()
     R = out["RT"][:, :, :3] / cv.VIEW_SCALE
     assert torch.allclose(R @ R.transpose(1, 2), torch.eye(3).expand(2, 3, 3), atol=1e-5)
+    near = PoseNet(PoseConfig(encoder=SMALL, hidden=16, distance_ratio_range=(0.3, 1.0))).eval()
+    near.load_state_dict(net.state_dict())
+    with torch.no_grad():
+        near.head[-1].bias[6] = -20.0  # the sigmoid at its floor
+    ratio = near(torch.rand(2, 3, 137, 137))["ratio"]
+    assert torch.allclose(ratio, torch.full((2,), 0.3), atol=1e-4)
 
 
 def test_projection_matches_numpy_camera():
@@ -141,13 +148,21 @@ def test_losses():
     # re-cropped views: zero only where the model K and the crop's K agree; a crop that doubles
     # the object's size is matched better by a closer camera than by the true one
     pts = torch.rand(2, 40, 3) - 0.5
-    assert camera_loss_reframed(RT, K[0], RT, K, pts, 137).item() < 1e-10
+    assert camera_loss_reframed(RT, K[0], RT, K, pts).item() < 1e-10
     crop = torch.tensor([[1.5, 0.0, -34.25], [0.0, 1.5, -34.25], [0.0, 0.0, 1.0]]) @ K  # centre kept
     closer = RT.clone()
-    closer[:, 2, 3] /= 1.5
-    assert camera_loss_reframed(closer, K[0], RT, crop, pts, 137) < camera_loss_reframed(RT, K[0], RT, crop, pts, 137)
+    closer[:, :, 3] /= 1.5
+    assert torch.allclose(reframed_camera(RT, K[0], crop), closer, atol=1e-5)
+    assert camera_loss_reframed(closer, K[0], RT, crop, pts).item() < 1e-8
+    # the equivalent camera reprojects the object's centre exactly and its points closely
+    centre = torch.zeros(2, 1, 3)
+    uv = project_points(centre, K, closer)
+    assert torch.allclose(uv, project_points(centre, crop, RT), atol=1e-3)
     d2_closer = camera_errors(closer, RT, crop, pts, K_pred=K[0])[1]
-    assert (d2_closer < camera_errors(RT, RT, crop, pts, K_pred=K[0])[1]).all()
+    assert (d2_closer < 0.2 * camera_errors(RT, RT, crop, pts, K_pred=K[0])[1]).all()  # perspective residue
+    shifted = torch.tensor([[1.0, 0.0, 10.0], [0.0, 1.0, -5.0], [0.0, 0.0, 1.0]]) @ K
+    uv = project_points(centre, K, reframed_camera(RT, K[0], shifted))
+    assert torch.allclose(uv, project_points(centre, shifted, RT), atol=1e-3)
     gt = torch.tensor([[0.005, 0.05]])
     pred = cv.SDF_SCALE * gt + torch.tensor([[0.1, 0.1]])
     # near sample weighted 4, far 1: mean(4 * 0.1, 1 * 0.1)

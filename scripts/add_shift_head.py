@@ -4,10 +4,10 @@
 
 The head's last layer gains the three shift outputs with zero weights and bias (tanh(0) = 0: the
 network's cameras are unchanged until training moves them); the optimiser state is dropped
-(models.train continues a weights-only checkpoint with fresh Adam moments), the step and
-the schedule's position kept, the validation best reset (best.pt: among networks with the head).  For a camera network trained on re-cropped
-views (models.train --framing), whose crop moves the object's centre off the image centre, where
-a lookat camera cannot follow.
+(models.train continues a weights-only checkpoint with fresh Adam moments), the step and the
+schedule's position are kept and the validation best is reset (best.pt: among networks with the
+head).  For a camera network trained on re-cropped views (models.train --framing): the crop
+moves the object's centre off the image centre, where a lookat camera cannot follow.
 """
 
 from __future__ import annotations

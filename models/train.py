@@ -50,6 +50,7 @@ from models.networks import (
     camera_loss,
     camera_loss_reframed,
     lite0_encoder,
+    reframed_camera,
     sdf_loss,
     slim_encoder,
 )
@@ -563,8 +564,12 @@ class Trainer:
             if self.pose_net is not None:
                 self.pose_net.eval()
                 RT = self.pose_net(self.pose_input(b["image"]))["RT"]
-                K_pred = self.pose_K if self.cfg.framing else None
-                e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred)
+                if self.cfg.framing:  # d_2D in the crop's pixels, d_3D against the crop's rigid camera
+                    e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=self.pose_K)[1]
+                    RT_crop = reframed_camera(b["RT"], self.pose_K, b["K"])
+                    e3 = camera_errors(RT, RT_crop, b["K"], b["surface_points"])[0]  # d_3D uses no K
+                else:
+                    e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"])
                 framed = self.has_frame(b["category"])
                 d3 += e3[framed].tolist()
                 d2 += e2[framed].tolist()

@@ -459,10 +459,11 @@ def reframed_camera(RT_gt, K_model, K_gt) -> torch.Tensor:
     re-cropped view as its true camera (K_gt = A K_model, RT_gt) does: the crop's zoom ``s``
     brings the object ``s`` times closer and its shift moves the object's centre across the
     image; the rotation is kept.  With ``M = K_model^-1 A K_model``: t' = M t / s (exact for the
-    object's centre, up to perspective across its depth).  No lookat network reaches the shift,
-    which the crop keeps small (it centres the object)."""
-    A = K_gt @ torch.linalg.inv(K_model).expand_as(K_gt)
-    M = torch.linalg.inv(K_model).expand_as(K_gt) @ A @ K_model.expand_as(K_gt)
+    object's centre, up to perspective across its depth).  A lookat network reaches the shift
+    only with its shift head (``PoseConfig.predict_shift``)."""
+    K_inv = torch.linalg.inv(K_model).expand_as(K_gt)
+    A = K_gt @ K_inv
+    M = K_inv @ A @ K_model.expand_as(K_gt)
     t = (M @ RT_gt[:, :, 3:4]) / A[:, 0:1, 0:1]
     return torch.cat([RT_gt[:, :, :3], t], dim=2)
 

@@ -125,7 +125,7 @@ class TrainConfig:
     framing: bool = _opt(
         False,
         "re-crop views as the CLI frames its input, K transformed to match (the camera network, which reads its RT "
-        "with the fixed model K, then learns the reprojection of the crop)",
+        "with the fixed model K, then learns the crop's rigid camera: networks.reframed_camera)",
     )
     foreground_ratio: float = _opt(0.8, "--framing: object's longer side / image side (the CLI's default)")
     validate_only: bool = _opt(

@@ -100,6 +100,9 @@ def _zombie(pid: int) -> bool:
         return True
 
 
+#: the model every row names: the shipped one's manifest
+SHIPPED_MODEL_VERSION = json.loads((REPO / "disn_cli" / "weights" / "manifest.json").read_text())["model_version"]
+
 #: address -> the cluster's temporary folder (to find its processes)
 _TEMP_DIRS: dict[str, str] = {}
 
@@ -223,7 +226,7 @@ def test_batch_on_two_node_cluster(full_run, photo_folder, tmp_path):
     assert len(done) == GOOD_COUNT
     for r in done:
         assert Path(r["output"]).is_file() and Path(r["output"]).stat().st_size == r["bytes"] > 0
-        assert r["vertices"] > 0 and r["faces"] > 0 and r["model_version"] == "0.4.1"
+        assert r["vertices"] > 0 and r["faces"] > 0 and r["model_version"] == SHIPPED_MODEL_VERSION
         assert set(r["camera"]) >= {"K", "RT", "azimuth_deg", "elevation_deg"}
         assert {"load", "encoder", "octree", "write"} <= set(r["stage_seconds"])
         assert isinstance(r["warnings"], list)

@@ -36,7 +36,8 @@ import numpy as np
 import trimesh
 
 from disn_cli import camera, metrics
-from disn_cli.errors import MeshError
+from disn_cli.errors import MeshError, UsageError
+from disn_cli.mesh import face_components
 from disn_cli.pipeline import Options, prepare, reconstruct_prepared
 from disn_cli.runtime import Model
 from models import scoring
@@ -228,6 +229,7 @@ def _score_mesh(m, gt_mesh, yaw_align: bool, emd: bool = True) -> dict:
     paper_gt = best_yaw(m.vertices, m.faces, gt_vertices, gt_faces) if yaw_align else gt_vertices
     scores = paper_scores(m.vertices, m.faces, paper_gt, gt_faces, emd)
     scores["indep"] = scoring.score(m.vertices, m.faces, gt_vertices, gt_faces)
+    scores["parts"] = int(face_components(m).max()) + 1 if len(m.faces) else 0  # loose fragments count
     return scores
 
 
@@ -341,6 +343,7 @@ def independent_stats(rows: list[dict], label: str) -> dict | None:
         "paper_iou_pct": _mean(s["iou_pct"] for s in paper),
         "paper_cd_x1000": _mean(s["cd_x1000"] for s in paper),
         "d2d_px": _mean(r["d2d_px"] for r in sel),
+        "parts_median": float(np.median([s["parts"] for s in paper if "parts" in s])) if paper else float("nan"),
         "thickness_recall": thickness_stats([s.get("thickness_recall") for s in ok], failed),
     }
 
@@ -431,8 +434,8 @@ def markdown_independent(indep: dict, title: str) -> str:
     lines += [
         "",
         "| split | group | camera | n | no surface | IoU % | Chamfer x100 | F@1% | F@2% | extent ratio x / y / z "
-        "(median) | paper IoU % | paper CD x1000 | camera d_2D px |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "(median) | paper IoU % | paper CD x1000 | camera d_2D px | mesh parts (median) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in splits:
         for g, cams in indep[s].items():
@@ -442,7 +445,7 @@ def markdown_independent(indep: dict, title: str) -> str:
                     f"| {s} | {g} | {c} | {st['n']} | {st['failed']} | {st['iou_pct']:.1f} | "
                     f"{_f(st['chamfer_x100'], '.2f')} | {st['f1']:.3f} | {st['f2']:.3f} | {ext} | "
                     f"{_f(st['paper_iou_pct'], '.1f')} | {_f(st['paper_cd_x1000'], '.2f')} | "
-                    f"{_f(st['d2d_px'], '.2f')} |"
+                    f"{_f(st['d2d_px'], '.2f')} | {_f(st.get('parts_median', float('nan')), '.0f')} |"
                 )
     return "\n".join(lines) + "\n" + markdown_thickness(indep)
 
@@ -525,7 +528,9 @@ def run(args) -> dict:
     splits, families, index_source = load_index(args.data)
     names = args.split or ["test"]
     model = Model(args.model, threads=args.threads, spinning=False)  # other processes share the cores
-    options = Options(resolution=args.resolution, color=False, level=args.level)
+    options = Options(
+        resolution=args.resolution, color=False, level=args.level, min_component_ratio=args.min_part_ratio
+    )
     rows_by_split, ids_by_split = {}, {}
     t0 = time.perf_counter()
     for name in names:
@@ -567,6 +572,7 @@ def run(args) -> dict:
         "training_steps": model.manifest.get("training_steps"),
         "resolution": args.resolution,
         "level": args.level,
+        "min_part_ratio": args.min_part_ratio,
         "framing": args.framing,
         "views": args.views,
         "view_seed": args.view_seed,
@@ -624,6 +630,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--level", type=float, default=0.0, help="iso level (the CLI's --level)")
+    parser.add_argument(
+        "--min-part-ratio",
+        type=float,
+        default=0.0,
+        help="drop mesh parts smaller than this x the largest (the CLI's --min-part-ratio; default 0 as the CLI)",
+    )
     parser.add_argument("--framing", choices=["cli", "keep"], default="cli", help="input preparation (see above)")
     parser.add_argument("--limit-per-category", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None)
@@ -655,7 +667,11 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    run(args)
+    try:
+        run(args)
+    except UsageError as e:  # an option out of the CLI's range (Options checks them)
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

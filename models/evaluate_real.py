@@ -93,7 +93,14 @@ def mask_inside_fraction(points_obj: np.ndarray, K: np.ndarray, RT: np.ndarray, 
     return float(inside.mean())
 
 
-def evaluate_car_views(model: Model, car_dir: Path, resolution: int = 128, level: float = 0.0, limit: int = 0) -> dict:
+def evaluate_car_views(
+    model: Model,
+    car_dir: Path,
+    resolution: int = 128,
+    level: float = 0.0,
+    limit: int = 0,
+    min_part_ratio: float = 0.0,
+) -> dict:
     """{"rows": per view {view, azimuth, d2d_px, mask_fraction_gt, est: scores, gt: scores},
     "summary": means} for the 24 views of the 3D-R2N2 car (CLI defaults: re-crop with the
     estimated camera; the metadata row as ``--camera`` file with the ground-truth one)."""
@@ -103,7 +110,7 @@ def evaluate_car_views(model: Model, car_dir: Path, resolution: int = 128, level
     raw = np.loadtxt(car_dir / "model.xyz")[:, :3]
     points_obj = raw / cv.VIEW_SCALE
     cam_points = points_obj[np.random.default_rng(0).choice(len(points_obj), 2048, replace=False)]
-    options = Options(resolution=resolution, color=False, level=level)
+    options = Options(resolution=resolution, color=False, level=level, min_component_ratio=min_part_ratio)
     out_rows = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -163,7 +170,11 @@ def evaluate_car_views(model: Model, car_dir: Path, resolution: int = 128, level
             "f2": float(np.sum([s["f2_pct"] for s in ok]) / n),
             "extent_median": np.median([s["extent_ratio"] for s in ok], axis=0).tolist() if ok else None,
         }
-    return {"rows": out_rows, "summary": summary}
+    return {
+        "rows": out_rows,
+        "summary": summary,
+        "options": {"resolution": resolution, "level": level, "min_part_ratio": min_part_ratio},
+    }
 
 
 def car_markdown(car: dict, title: str) -> str:

@@ -41,6 +41,7 @@ def _eval_args(args, **overrides) -> argparse.Namespace:
     base.shape_seed = args.shape_seed
     base.shape_ids = args.shape_ids
     base.resolution = args.resolution
+    base.min_part_ratio = args.min_part_ratio
     base.threads = args.threads
     base.no_emd = args.no_emd
     base.out = None
@@ -117,7 +118,9 @@ def run_real(args) -> dict:
 
 def run_car(args) -> dict:
     model = Model(args.model, threads=args.threads, spinning=False)  # other processes share the cores
-    return evaluate_car_views(model, args.shared / CAR_DIR, args.resolution, limit=args.car_views)
+    return evaluate_car_views(
+        model, args.shared / CAR_DIR, args.resolution, limit=args.car_views, min_part_ratio=args.min_part_ratio
+    )
 
 
 def _ext(values) -> str:
@@ -139,6 +142,7 @@ def report(out: Path, meta: dict) -> str:
         m = s["meta"]
         lines += [
             f"## Procedural data ({m['data']}; {m['view_selection']}; {m['resolution']}^3; framing {m['framing']}; "
+            f"min part ratio {m.get('min_part_ratio', 0.0):g}; "
             f"paper's EMD {'on' if m.get('paper_emd', True) else 'off'})",
             "",
             *[f"`{c}`" for k, c in meta.get("commands", {}).items() if k.startswith("synthetic")],
@@ -222,6 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--levels", type=float, nargs="+", default=list(DEFAULT_LEVELS))
+    parser.add_argument(
+        "--min-part-ratio", type=float, default=0.0, help="the CLI's --min-part-ratio for every mesh (default 0)"
+    )
     parser.add_argument("--calibration-shapes", type=int, default=26)
     parser.add_argument("--calibration-views", default="1")
     parser.add_argument("--shared", type=Path, default=SHARED, help="the third-party data folder")

@@ -218,3 +218,18 @@ def test_evaluate_cli_views_all(tiny_set, tmp_path):
     assert sum(len(v) for v in result["rows"].values()) == 2
     assert all(r["est"] == "skipped" for v in result["rows"].values() for r in v)
     assert evaluate.main(["--data", str(tiny_set), "--views", "none", "--out", str(out)]) == 2
+
+
+def test_evaluate_min_part_ratio_keeps_one_part(tiny_set, tmp_path):
+    """--min-part-ratio 1 is the CLI's post-processing keeping only the largest part: every
+    scored mesh has one part, and the option is recorded with the results."""
+    out = tmp_path / "ev"
+    argv = ["--data", str(tiny_set), "--split", "all", "--views", "all", "--resolution", "48"]
+    argv += ["--cameras", "gt", "--out", str(out), "--no-emd", "--min-part-ratio", "1"]
+    assert evaluate.main(argv) == 0
+    result = json.loads((out / "results.json").read_text())
+    assert result["meta"]["min_part_ratio"] == 1.0
+    scored = [r["gt"] for v in result["rows"].values() for r in v if isinstance(r["gt"], dict)]
+    assert scored and all(s["parts"] == 1 for s in scored)
+    assert result["independent"]["all"]["mean"]["gt"]["parts_median"] == 1.0
+    assert evaluate.main(argv[:-2] + ["--min-part-ratio", "1.5", "--out", str(tmp_path / "bad")]) != 0

@@ -36,6 +36,7 @@ import numpy as np
 import trimesh
 
 from disn_cli import camera, metrics
+from disn_cli.cli_options import MIN_PART_RATIO
 from disn_cli.errors import MeshError, UsageError
 from disn_cli.mesh import face_components
 from disn_cli.pipeline import Options, prepare, reconstruct_prepared
@@ -633,8 +634,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--min-part-ratio",
         type=float,
-        default=0.0,
-        help="drop mesh parts smaller than this x the largest (the CLI's --min-part-ratio; default 0 as the CLI)",
+        default=MIN_PART_RATIO,
+        help="drop mesh parts smaller than this x the largest (the CLI's --min-part-ratio and default)",
     )
     parser.add_argument("--framing", choices=["cli", "keep"], default="cli", help="input preparation (see above)")
     parser.add_argument("--limit-per-category", type=int, default=0)

@@ -26,6 +26,7 @@ from PIL import Image
 
 from disn_cli import camera
 from disn_cli import conventions as cv
+from disn_cli.cli_options import MIN_PART_RATIO
 from disn_cli.errors import MeshError
 from disn_cli.pipeline import Options, prepare, reconstruct_prepared
 from disn_cli.runtime import Model
@@ -99,7 +100,7 @@ def evaluate_car_views(
     resolution: int = 128,
     level: float = 0.0,
     limit: int = 0,
-    min_part_ratio: float = 0.0,
+    min_part_ratio: float = MIN_PART_RATIO,
 ) -> dict:
     """{"rows": per view {view, azimuth, d2d_px, mask_fraction_gt, est: scores, gt: scores},
     "summary": means} for the 24 views of the 3D-R2N2 car (CLI defaults: re-crop with the

@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from disn_cli.cli_options import MIN_PART_RATIO
 from disn_cli.runtime import Model
 from models import evaluate
 from models.evaluate_real import CAR_DIR, SHARED, car_markdown, evaluate_car_views, import_real_meshes
@@ -227,7 +228,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--levels", type=float, nargs="+", default=list(DEFAULT_LEVELS))
     parser.add_argument(
-        "--min-part-ratio", type=float, default=0.0, help="the CLI's --min-part-ratio for every mesh (default 0)"
+        "--min-part-ratio",
+        type=float,
+        default=MIN_PART_RATIO,
+        help="the CLI's --min-part-ratio for every mesh (and default)",
     )
     parser.add_argument("--calibration-shapes", type=int, default=26)
     parser.add_argument("--calibration-views", default="1")

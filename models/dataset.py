@@ -32,6 +32,7 @@ from torch.utils.data import Dataset
 
 from disn_cli import conventions as cv
 from disn_cli.image import LoadedImage, prepare_model_input
+from models.sdf import band_count
 
 
 def load_rgba(path: Path) -> np.ndarray:
@@ -140,6 +141,7 @@ class ShapeViews(Dataset):
         augment: bool = False,
         framing: bool = False,
         foreground_ratio: float = 0.8,
+        uniform_share: float | None = None,
     ):
         self.root = Path(root)
         splits = json.loads((self.root / "splits.json").read_text())
@@ -162,20 +164,34 @@ class ShapeViews(Dataset):
         self.augment = augment
         self.framing = framing
         self.foreground_ratio = foreground_ratio
+        if uniform_share is not None and not 0.0 <= uniform_share <= 1.0:
+            raise ValueError(f"uniform_share must be in [0, 1], got {uniform_share}")
+        self.uniform_share = uniform_share
         self._samples: dict[str, tuple] = {}
 
     def __len__(self) -> int:
         return len(self.items)
 
     def shape_samples(self, sid: str):
-        """(points (N,3), sdf (N,), surface (S,3)) of a shape, cached in memory."""
+        """(points (N,3), sdf (N,), surface (S,3), band points B) of a shape, cached in memory.
+
+        A 'bands' file holds its B band points first and its uniform cube points after them;
+        B is None for other schemes."""
         cached = self._samples.get(sid)
         if cached is None:
             s = np.load(self.root / sid / "samples.npz")
             e = np.load(self.root / sid / "eval.npz")
-            cached = (s["points"], s["sdf"], e["surface_points"])
+            cached = (s["points"], s["sdf"], e["surface_points"], band_count(s))
             self._samples[sid] = cached
         return cached
+
+    def _draw_points(self, rng: np.random.Generator, total: int, bands: int | None) -> np.ndarray:
+        """(points_per_item,) indices into a shape's samples: alike from all of them, or with
+        ``uniform_share`` of them from the uniform block of a 'bands' file."""
+        if self.uniform_share is None or bands is None or bands >= total:
+            return rng.integers(0, total, self.points_per_item)
+        far = int(round(self.uniform_share * self.points_per_item))
+        return np.concatenate([rng.integers(0, bands, self.points_per_item - far), rng.integers(bands, total, far)])
 
     def __getitem__(self, index: int) -> dict:
         return self.item(index, self.epoch)
@@ -185,8 +201,8 @@ class ShapeViews(Dataset):
         sid, v = self.items[index]
         rng = np.random.default_rng([self.seed, epoch, index])
         record = self.views[sid][v]
-        points, sdf, surface = self.shape_samples(sid)
-        pick = rng.integers(0, len(points), self.points_per_item)
+        points, sdf, surface, bands = self.shape_samples(sid)
+        pick = self._draw_points(rng, len(points), bands)
         spick = rng.integers(0, len(surface), self.surface_points)
         rgba = load_rgba(self.root / sid / record["files"]["rgba"])
         K = np.asarray(record["K"], np.float32)

@@ -103,6 +103,17 @@ def sample_bands(
     )
 
 
+def band_count(samples) -> int | None:
+    """How many of a stored samples.npz's points are band points (they come first, the uniform
+    cube points of :func:`sample_bands` after them); None for another scheme.
+
+    samples: the loaded npz (``points``, ``sdf``, ``scheme``).
+    """
+    if str(samples["scheme"]) != "bands":
+        return None
+    return int(round(len(samples["sdf"]) / (1.0 + UNIFORM_FRACTION)))
+
+
 def sample_gaussian(
     mesh: trimesh.Trimesh, rng: np.random.Generator, method: str = "watertight", count: int = 2048
 ) -> tuple[np.ndarray, np.ndarray]:

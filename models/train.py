@@ -89,6 +89,11 @@ class TrainConfig:
     batch: int = _opt(16, "images per step (per process under DDP)")
     points: int = _opt(1024, "SDF points per image per step (paper: 2048)")
     surface_points: int = _opt(512, "points per image for the camera loss")
+    uniform_share: float = _opt(
+        0.0,
+        "training only: share of each image's SDF points drawn from the uniform cube samples of a "
+        "'bands' samples.npz (the far field); 0 = draw from all samples alike (1/9 uniform)",
+    )
     lr: float = _opt(1e-4, "Adam learning rate (peak)")
     beta1: float = _opt(0.9, "Adam beta1 (DISN code: 0.5)")
     schedule: str = _opt("cosine", "lr schedule: cosine (warm-up, cosine decay to a floor) | step (the code's decay)")
@@ -346,7 +351,14 @@ class Trainer:
             "categories": categories,
         }
         self.train_set = ShapeViews(
-            cfg.data, cfg.split_train, cfg.points, cfg.surface_points, cfg.seed, augment=cfg.augment, **data
+            cfg.data,
+            cfg.split_train,
+            cfg.points,
+            cfg.surface_points,
+            cfg.seed,
+            augment=cfg.augment,
+            uniform_share=cfg.uniform_share or None,
+            **data,
         )
         self.val_set = ShapeViews(cfg.data, cfg.split_val, cfg.points, cfg.surface_points, cfg.seed + 1, **data)
         self.val_indices = validation_indices(self.val_set, cfg.val_items, cfg.val_views, cfg.seed)

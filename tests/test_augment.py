@@ -49,7 +49,7 @@ def test_reframing_transforms_k_so_projections_stay_on_the_object(tiny_dataset):
         rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
         longer = max(rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1)
         assert abs(longer - 0.8 * 137) <= 2  # the CLI's framing
-        _, _, surface = data.shape_samples(sid)
+        _, _, surface, _ = data.shape_samples(sid)
         uv = camera.project(surface.astype(np.float64), K2, RT)
         px = np.clip(np.floor(uv).astype(int), 0, 136)
         uv0 = camera.project(surface.astype(np.float64), K, RT)
@@ -67,3 +67,19 @@ def test_framing_dataset_items_carry_the_new_k(tiny_dataset):  # noqa: F811
         not torch.allclose(a["K"], b["K"]) and torch.equal(a["RT"], b["RT"]) and torch.equal(a["points"], b["points"])
     )
     assert b["K"][2].tolist() == [0.0, 0.0, 1.0] and b["K"][0, 0] == b["K"][1, 1]
+
+
+def test_uniform_share_draws_that_share_from_the_far_field(tiny_dataset):  # noqa: F811
+    plain = ShapeViews(tiny_dataset, "train", points_per_item=2000)
+    far = ShapeViews(tiny_dataset, "train", points_per_item=2000, uniform_share=0.5)
+    sid = plain.items[0][0]
+    points, sdf, _, bands = plain.shape_samples(sid)
+    assert bands is not None and 0 < bands < len(sdf)
+    assert np.abs(sdf[:bands]).max() <= 0.1 + 1e-6  # the band block: near the surface only
+    in_plain = plain.item(0, 0)["sdf"].numpy()
+    in_far = far.item(0, 0)["sdf"].numpy()
+    share_far = (np.abs(sdf[bands:]) > 0.1).mean()  # of the uniform block, the far points
+    assert abs((np.abs(in_far) > 0.1).mean() - 0.5 * share_far) < 0.05
+    assert (np.abs(in_plain) > 0.1).mean() < 0.2 * share_far + 0.05  # 1/9 of the draws
+    for key in ("image", "K", "RT", "surface_points"):
+        assert torch.equal(plain.item(0, 0)[key], far.item(0, 0)[key]), key

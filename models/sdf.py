@@ -13,7 +13,9 @@ Training samples, both schemes of DISN:
   each, [-0.1,-0.03), [-0.03,0), [0,0.03), [0.03,0.1).  It spends the samples where the
   surface detail is.  We add ``UNIFORM_FRACTION`` of uniform points in the reconstruction cube
   (a documented deviation): without far-field samples the learned field is unconstrained away
-  from the surface and marching cubes finds phantom surfaces there.
+  from the surface and marching cubes finds phantom surfaces there.  They are stored after the
+  band points (:func:`band_count`); training draws 1/9 of its points from them, or a share of
+  its own (``models.train --uniform-share``).
 * ``gaussian`` (the paper): surface points displaced by N(0, 0.1^2) noise per axis.
 """
 

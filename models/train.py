@@ -325,6 +325,8 @@ class Trainer:
         self.rank = int(os.environ.get("RANK", "0"))
         if cfg.split_train in HELD_OUT_SPLITS:
             raise SystemExit(f"--split-train {cfg.split_train}: a held-out split is never trained on")
+        if not 0.0 <= cfg.uniform_share <= 1.0:
+            raise SystemExit(f"--uniform-share {cfg.uniform_share}: a share, between 0 and 1")
         if self.world > 1:
             torch.distributed.init_process_group("gloo")
         if cfg.threads:

@@ -14,6 +14,7 @@ import math
 import os
 import time
 
+from disn_cli.batch import json_line
 from disn_cli.cluster_storage import filesystem, join_uri, local_path, put
 from disn_cli.errors import OutputError
 
@@ -166,21 +167,6 @@ class ResultsTable:
 
 def _jsonl(rows) -> bytes:
     return "".join(json_line(r) + "\n" for r in rows).encode("utf-8")
-
-
-def json_line(value) -> str:
-    """Strict JSON, as ``reconstruct --json`` writes it: non-finite numbers become null."""
-    return json.dumps(_finite(value), allow_nan=False)
-
-
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
 
 
 def _parquet_bytes(rows: list[dict]) -> bytes | None:

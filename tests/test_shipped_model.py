@@ -1,5 +1,6 @@
 """The shipped default model, end to end as a user runs it (README's first command)."""
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -8,13 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from skimage.draw import polygon
 
-from disn_cli import camera, image
 from disn_cli.runtime import DEFAULT_MODEL_DIR, read_manifest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
+# the silhouette measure is scripts/score_examples.py's, which scores the examples for the model card
+_spec = importlib.util.spec_from_file_location("score_examples", ROOT / "scripts" / "score_examples.py")
+score_examples = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(score_examples)
 
 pytestmark = pytest.mark.skipif(
     not (DEFAULT_MODEL_DIR / "manifest.json").exists(), reason="no shipped model in disn_cli/weights"
@@ -90,15 +93,7 @@ def test_bundled_example_reconstructs(tmp_path, name):
     # the mesh's place and frame (a mesh extruded from the silhouette would also score high here,
     # the F-score above catches that)
     K, RT = np.array(record["camera"]["K"]), np.array(record["camera"]["RT"])
-    uv = camera.project(np.asarray(mesh.vertices), K, RT) - 0.5
-    silhouette = np.zeros((137, 137), bool)
-    for tri in uv[np.asarray(mesh.faces)]:
-        rr, cc = polygon(tri[:, 1], tri[:, 0], shape=silhouette.shape)
-        silhouette[rr, cc] = True
-    loaded = image.load_image(EXAMPLES / name)
-    _, model_mask, _ = image.prepare_model_input(loaded, image.foreground_mask(loaded), 0.8, 137)
-    foreground = model_mask > 0.5
-    iou = (silhouette & foreground).sum() / (silhouette | foreground).sum()
+    iou = score_examples.silhouette_iou(mesh, K, RT, EXAMPLES / name)
     assert iou >= min_silhouette, iou
 
 

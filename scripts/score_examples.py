@@ -23,6 +23,8 @@ import trimesh
 from skimage.draw import polygon
 
 from disn_cli import camera, image
+from disn_cli import conventions as cv
+from disn_cli.cli_options import FOREGROUND_RATIO
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ("chair.png", "table.png", "airplane.png", "lamp.png", "sofa.jpg")
@@ -36,16 +38,18 @@ def _cli(*args: str) -> dict:
     return json.loads(proc.stdout)
 
 
-def silhouette_iou(mesh: trimesh.Trimesh, K: np.ndarray, RT: np.ndarray, image_path: Path, size_px: int = 137) -> float:
+def silhouette_iou(
+    mesh: trimesh.Trimesh, K: np.ndarray, RT: np.ndarray, image_path: Path, size_px: int = cv.IMAGE_SIZE_PX
+) -> float:
     """IoU of the mesh's projection (K 3x3, RT 3x4, model-image pixels) with the input's
-    foreground re-cropped to the CLI's 0.8 foreground ratio, both size_px x size_px."""
+    foreground re-cropped to the CLI's default foreground ratio, both size_px x size_px."""
     uv = camera.project(np.asarray(mesh.vertices), K, RT) - 0.5  # pixel centres at .5
     covered = np.zeros((size_px, size_px), bool)
     for tri in uv[np.asarray(mesh.faces)]:
         rr, cc = polygon(tri[:, 1], tri[:, 0], shape=covered.shape)
         covered[rr, cc] = True
     loaded = image.load_image(image_path)
-    _, model_mask, _ = image.prepare_model_input(loaded, image.foreground_mask(loaded), 0.8, size_px)
+    _, model_mask, _ = image.prepare_model_input(loaded, image.foreground_mask(loaded), FOREGROUND_RATIO, size_px)
     foreground = model_mask > 0.5
     return float((covered & foreground).sum() / (covered | foreground).sum())
 
@@ -61,17 +65,17 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.examples:
-            path = ROOT / "examples" / name
-            out = Path(tmp) / f"{Path(name).stem}.ply"
+            path, stem = ROOT / "examples" / name, Path(name).stem
+            out = Path(tmp) / f"{stem}.ply"
             record = _cli(
                 "reconstruct", str(path), "-o", str(out), "--resolution", str(args.resolution), "--json", *model
             )
             mesh = trimesh.load(out, force="mesh")
-            scores = _cli("evaluate", str(out), str(ROOT / "examples" / f"{Path(name).stem}_gt.ply"))
+            scores = _cli("evaluate", str(out), str(ROOT / "examples" / f"{stem}_gt.ply"))
             sil = silhouette_iou(mesh, np.array(record["camera"]["K"]), np.array(record["camera"]["RT"]), path)
             parts = len(mesh.split(only_watertight=False))
             print(
-                f"| {Path(name).stem} | {scores['cd_x1000']:.1f} | {scores['iou_pct']:.1f} | "
+                f"| {stem} | {scores['cd_x1000']:.1f} | {scores['iou_pct']:.1f} | "
                 f"{scores['fscore']['5']:.3f} | {sil:.2f} | {parts} |"
             )
 

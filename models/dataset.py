@@ -17,12 +17,19 @@ as the CLI frames its input (:func:`disn_cli.image.prepare_model_input`: the obj
 centred, its longer side ``foreground_ratio`` of the image) and transforms K to match, so the
 SDF network's projections stay exact; RT is unchanged, so the camera network's target would not
 match the re-cropped image (models.train allows it for the SDF network only).
+
+``camera_jitter`` (a :class:`CameraJitter`) adds to every item the draw of an error of the kind a
+camera network makes (``jitter_turn`` (3, 3), ``jitter_distance`` (), ``jitter_offset`` (2,),
+``jittered`` () bool): models.train feeds the SDF network the crop's rigid camera moved by it
+(:func:`models.networks.perturbed_camera`) instead of the exact one, so that the network learns
+to read features from where an estimated camera projects a point.
 """
 
 from __future__ import annotations
 
 import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +135,43 @@ def augment_appearance(rgba: np.ndarray, rng: np.random.Generator) -> np.ndarray
     return np.clip(image, 0.0, 1.0).astype(np.float32)
 
 
+@dataclass(frozen=True)
+class CameraJitter:
+    """The distribution of a simulated camera error: a ``share`` of items get a turn of the
+    object about its origin (uniform axis, angle |N(0, turn_deg)| degrees), a distance factor
+    exp(N(0, log_distance)) and an image offset of the object's centre N(0, offset) per axis
+    (focal lengths); the others keep the exact camera (identity turn, factor 1, no offset)."""
+
+    share: float
+    turn_deg: float
+    log_distance: float
+    offset: float
+
+    def __post_init__(self):
+        if not 0.0 <= self.share <= 1.0:
+            raise ValueError(f"camera jitter share must be in [0, 1], got {self.share}")
+        if min(self.turn_deg, self.log_distance, self.offset) < 0.0:
+            raise ValueError("camera jitter scales must be >= 0")
+
+    def draw(self, rng: np.random.Generator) -> dict:
+        """One item's draw: jitter_turn (3, 3) float32 rotation, jitter_distance () and
+        jitter_offset (2,) float32, jittered () bool."""
+        on = bool(rng.random() < self.share)
+        axis = rng.normal(size=3)
+        axis /= max(np.linalg.norm(axis), 1e-12)
+        angle = np.deg2rad(abs(rng.normal(0.0, self.turn_deg))) if on else 0.0
+        cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        turn = np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross  # Rodrigues
+        distance = float(np.exp(rng.normal(0.0, self.log_distance))) if on else 1.0
+        offset = rng.normal(0.0, self.offset, 2) if on else np.zeros(2)
+        return {
+            "jitter_turn": torch.from_numpy(turn.astype(np.float32)),
+            "jitter_distance": torch.tensor(distance, dtype=torch.float32),
+            "jitter_offset": torch.from_numpy(offset.astype(np.float32)),
+            "jittered": torch.tensor(on),
+        }
+
+
 class ShapeViews(Dataset):
     def __init__(
         self,
@@ -142,6 +186,7 @@ class ShapeViews(Dataset):
         framing: bool = False,
         foreground_ratio: float = 0.8,
         uniform_share: float | None = None,
+        camera_jitter: CameraJitter | None = None,
     ):
         self.root = Path(root)
         splits = json.loads((self.root / "splits.json").read_text())
@@ -167,6 +212,7 @@ class ShapeViews(Dataset):
         if uniform_share is not None and not 0.0 <= uniform_share <= 1.0:
             raise ValueError(f"uniform_share must be in [0, 1], got {uniform_share}")
         self.uniform_share = uniform_share
+        self.camera_jitter = camera_jitter
         self._samples: dict[str, tuple] = {}
 
     def __len__(self) -> int:
@@ -212,7 +258,11 @@ class ShapeViews(Dataset):
             image = augment_appearance(rgba, np.random.default_rng([self.seed, epoch, index, 1]))
         else:
             image = composite(rgba, cv.BACKGROUND_RGB)
+        jitter = {}
+        if self.camera_jitter is not None:  # its own stream, as the augmentation's
+            jitter = self.camera_jitter.draw(np.random.default_rng([self.seed, epoch, index, 2]))
         return {
+            **jitter,
             "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
             "K": torch.from_numpy(np.ascontiguousarray(K, dtype=np.float32)),
             "RT": torch.tensor(record["RT"], dtype=torch.float32),

@@ -468,6 +468,34 @@ def reframed_camera(RT_gt, K_model, K_gt) -> torch.Tensor:
     return torch.cat([RT_gt[:, :, :3], t], dim=2)
 
 
+def perturbed_camera(RT, turn, distance_factor, offset) -> torch.Tensor:
+    """(B, 3, 4) camera RT = [S R | t] moved the way a camera network's error moves it: the object
+    turned about its origin by ``turn`` (B, 3, 3) rotations in the object frame (R' = R turn),
+    the camera ``distance_factor`` (B,) times as far (t' = factor t) and the object's centre
+    shifted in the image by ``offset`` (B, 2), a fraction of the depth (t'_xy += offset t'_z):
+    an offset of 0.01 moves it by 0.01 focal lengths."""
+    t = RT[:, :, 3] * distance_factor[:, None]
+    t = torch.cat([t[:, :2] + offset * t[:, 2:3], t[:, 2:3]], dim=1)
+    return torch.cat([RT[:, :, :3] @ turn, t[:, :, None]], dim=2)
+
+
+def camera_error_parts(RT_pred, RT_true) -> dict[str, torch.Tensor]:
+    """The inverse of :func:`perturbed_camera`: per sample (B,) the angle of the object-frame turn
+    from RT_true to RT_pred (degrees), the distance factor t'_z / t_z and the image offset of the
+    object's centre |t'_xy / t'_z - t_xy / t_z| (focal lengths).  Both cameras are read with one K."""
+    R_true = RT_true[:, :, :3] / RT_true[:, :, :3].norm(dim=2, keepdim=True)
+    R_pred = RT_pred[:, :, :3] / RT_pred[:, :, :3].norm(dim=2, keepdim=True)
+    turn = R_true.transpose(1, 2) @ R_pred
+    cos = ((turn.diagonal(dim1=1, dim2=2).sum(1) - 1.0) / 2.0).clamp(-1.0, 1.0)
+    t_true, t_pred = RT_true[:, :, 3], RT_pred[:, :, 3]
+    offset = t_pred[:, :2] / t_pred[:, 2:3] - t_true[:, :2] / t_true[:, 2:3]
+    return {
+        "turn_deg": torch.rad2deg(torch.arccos(cos)),
+        "distance_factor": t_pred[:, 2] / t_true[:, 2],
+        "offset": offset.norm(dim=1),
+    }
+
+
 def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points) -> torch.Tensor:
     """L_cam for re-cropped views (true camera K_gt = A K, RT_gt) whose predicted RT the CLI reads
     with the fixed model intrinsics K_model (3, 3): :func:`camera_loss` against

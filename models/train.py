@@ -38,7 +38,7 @@ import numpy as np
 import torch
 
 from disn_cli import conventions as cv
-from models.dataset import ShapeViews
+from models.dataset import CameraJitter, ShapeViews
 from models.encoders import load_imagenet_weights
 from models.networks import (
     EncoderConfig,
@@ -50,6 +50,7 @@ from models.networks import (
     camera_loss,
     camera_loss_reframed,
     lite0_encoder,
+    perturbed_camera,
     reframed_camera,
     sdf_loss,
     slim_encoder,
@@ -133,6 +134,14 @@ class TrainConfig:
         "with the fixed model K, then learns the crop's rigid camera: networks.reframed_camera)",
     )
     foreground_ratio: float = _opt(0.8, "--framing: object's longer side / image side (the CLI's default)")
+    camera_jitter: float = _opt(
+        0.0,
+        "SDF network, with --framing: share of training items read through a simulated camera error (the "
+        "crop's rigid camera with the model intrinsics, moved: dataset.CameraJitter); 0 = the exact camera always",
+    )
+    jitter_turn_deg: float = _opt(12.0, "--camera-jitter: sigma of the object's turn about its origin, degrees")
+    jitter_log_distance: float = _opt(0.08, "--camera-jitter: sigma of the log camera distance factor")
+    jitter_offset: float = _opt(0.02, "--camera-jitter: sigma of the image offset of the centre, focal lengths")
     validate_only: bool = _opt(
         False,
         "train nothing: print the validation metrics of the run folder's checkpoint.pt as JSON (the same subset "
@@ -327,6 +336,12 @@ class Trainer:
             raise SystemExit(f"--split-train {cfg.split_train}: a held-out split is never trained on")
         if not 0.0 <= cfg.uniform_share <= 1.0:
             raise SystemExit(f"--uniform-share {cfg.uniform_share}: a share, between 0 and 1")
+        if not 0.0 <= cfg.camera_jitter <= 1.0:
+            raise SystemExit(f"--camera-jitter {cfg.camera_jitter}: a share, between 0 and 1")
+        if cfg.camera_jitter and not cfg.framing:
+            raise SystemExit("--camera-jitter needs --framing (the error is simulated on the crop's rigid camera)")
+        if min(cfg.jitter_turn_deg, cfg.jitter_log_distance, cfg.jitter_offset) < 0:
+            raise SystemExit("--jitter-turn-deg, --jitter-log-distance, --jitter-offset: sigmas, >= 0")
         if self.world > 1:
             torch.distributed.init_process_group("gloo")
         if cfg.threads:
@@ -360,6 +375,7 @@ class Trainer:
             cfg.seed,
             augment=cfg.augment,
             uniform_share=cfg.uniform_share or None,
+            camera_jitter=self.jitter_config(),
             **data,
         )
         self.val_set = ShapeViews(cfg.data, cfg.split_val, cfg.points, cfg.surface_points, cfg.seed + 1, **data)
@@ -385,6 +401,24 @@ class Trainer:
         self.ddp_pose = self._wrap(self.pose_net)
         self.stop_requested = False
         self._batches = None
+
+    def jitter_config(self) -> CameraJitter | None:
+        cfg = self.cfg
+        if not cfg.camera_jitter or cfg.train == "pose":
+            return None
+        return CameraJitter(cfg.camera_jitter, cfg.jitter_turn_deg, cfg.jitter_log_distance, cfg.jitter_offset)
+
+    def sdf_camera(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """(K (B, 3, 3), RT (B, 3, 4)) the SDF network reads a batch's points with: the exact camera,
+        or for the items the data set jittered, the crop's rigid camera under the model
+        intrinsics (what the CLI reads an estimated camera with) moved by the drawn error."""
+        K, RT = batch["K"], batch["RT"]
+        if "jittered" not in batch:
+            return K, RT
+        rigid = reframed_camera(RT, self.pose_K, K)
+        moved = perturbed_camera(rigid, batch["jitter_turn"], batch["jitter_distance"], batch["jitter_offset"])
+        on = batch["jittered"].bool()[:, None, None]
+        return torch.where(on, self.pose_K.expand_as(K), K), torch.where(on, moved, RT)
 
     def frozen_bn(self, net) -> bool:
         return net.config.encoder.pretrained if self.cfg.frozen_bn is None else self.cfg.frozen_bn
@@ -536,7 +570,8 @@ class Trainer:
             self.sdf_net.train()
             if self.frozen_bn(self.sdf_net):
                 freeze_batch_norm(self.sdf_net.encoder)
-            pred = self.ddp_sdf(batch["image"], batch["K"], batch["RT"], batch["points"], fast=self.cfg.fast)
+            K, RT = self.sdf_camera(batch)
+            pred = self.ddp_sdf(batch["image"], K, RT, batch["points"], fast=self.cfg.fast)
             loss = sdf_loss(pred, batch["sdf"], self.sdf_cfg.variant)
             losses["sdf_grad_norm"] = self._update(self.sdf_net, self.opt_sdf, loss)
             losses["sdf_loss"] = loss.item()
@@ -563,7 +598,12 @@ class Trainer:
         idx = self.val_indices
         if not idx:
             return metrics
-        l1, sign, d2, d3, weights = [], [], [], [], []
+        l1, sign, d2, d3, weights, l1_jittered = [], [], [], [], [], []
+        jitter = self.jitter_config()
+        if jitter is not None:
+            jitter = dataclasses.replace(jitter, share=1.0)
+        if self.sdf_cfg is not None and self.sdf_cfg.variant == "binary":
+            jitter = None
         for start in range(0, len(idx), 16):
             items = [self.val_set.item(int(i), 0) for i in idx[start : start + 16]]
             b = collate(items)
@@ -575,6 +615,12 @@ class Trainer:
                 if self.sdf_cfg.variant != "binary":
                     l1.append((field_pred - b["sdf"]).abs().mean().item())
                 sign.append(((field_pred < 0) == (b["sdf"] < 0)).float().mean().item())
+                if jitter is not None:  # every item through a drawn camera error, the same draws each time
+                    rngs = [np.random.default_rng([self.cfg.seed + 1, 0, int(i), 2]) for i in idx[start : start + 16]]
+                    draws = [jitter.draw(r) for r in rngs]
+                    K, RT = self.sdf_camera({**b, **collate(draws)})
+                    moved = SDFNet.to_sdf(self.sdf_net(b["image"], K, RT, b["points"], fast=True), self.sdf_cfg.variant)
+                    l1_jittered.append((moved - b["sdf"]).abs().mean().item())
             if self.pose_net is not None:
                 self.pose_net.eval()
                 RT = self.pose_net(self.pose_input(b["image"]))["RT"]
@@ -589,6 +635,8 @@ class Trainer:
                 d2 += e2[framed].tolist()
         if l1:
             metrics["val_sdf_l1"] = float(np.average(l1, weights=weights))
+        if l1_jittered:
+            metrics["val_sdf_l1_jittered"] = float(np.average(l1_jittered, weights=weights))
         if sign:
             metrics["val_sign_acc"] = float(np.average(sign, weights=weights))
         if d2:
@@ -628,6 +676,7 @@ class Trainer:
         "sdf_loss",
         "cam_loss",
         "val_sdf_l1",
+        "val_sdf_l1_jittered",
         "val_sign_acc",
         "val_d2d_px",
         "val_d3d",

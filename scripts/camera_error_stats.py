@@ -25,23 +25,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from disn_cli import conventions as cv  # noqa: E402
 from models.dataset import CameraJitter, ShapeViews  # noqa: E402
-from models.networks import camera_error_parts, perturbed_camera, project_points, reframed_camera  # noqa: E402
+from models.networks import camera_error_parts, camera_errors, perturbed_camera, reframed_camera  # noqa: E402
 from models.shapes import OBJECT_CATEGORIES  # noqa: E402
-from models.train import build_models, collate, load_checkpoint, validation_indices  # noqa: E402
+from models.train import TrainConfig, build_models, collate, load_checkpoint, validation_indices  # noqa: E402
 
 
 def parts_table(name: str, RT: torch.Tensor, rigid: torch.Tensor, K_model: torch.Tensor, batch: dict) -> list[str]:
     """Rows '| name | quantity | median | mean | p75 | p90 |' of RT (B, 3, 4) against rigid (B, 3, 4)."""
     parts = camera_error_parts(RT, rigid)
-    K = K_model.expand(len(RT), 3, 3)
-    d2 = project_points(batch["surface_points"], K, RT) - project_points(
-        batch["surface_points"], batch["K"], batch["RT"]
-    )
+    d2 = camera_errors(RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model)[1]
     values = {
         "turn, deg": parts["turn_deg"],
         "|log distance factor|": parts["distance_factor"].log().abs(),
         "centre offset, focal lengths": parts["offset"],
-        "d_2D, crop px": d2.norm(dim=-1).mean(1),
+        "d_2D, crop px": d2,
     }
     rows = []
     for quantity, v in values.items():
@@ -58,9 +55,10 @@ def main(argv=None) -> int:
     parser.add_argument("--split", default="val")
     parser.add_argument("--items", type=int, default=480, help="(shape, view) items, shapes evenly spread")
     parser.add_argument("--views", type=int, default=4, help="views per shape, a seeded draw")
-    parser.add_argument("--jitter-turn-deg", type=float, default=12.0)
-    parser.add_argument("--jitter-log-distance", type=float, default=0.08)
-    parser.add_argument("--jitter-offset", type=float, default=0.02)
+    defaults = TrainConfig()  # the jitter's sigmas default to models.train's
+    parser.add_argument("--jitter-turn-deg", type=float, default=defaults.jitter_turn_deg)
+    parser.add_argument("--jitter-log-distance", type=float, default=defaults.jitter_log_distance)
+    parser.add_argument("--jitter-offset", type=float, default=defaults.jitter_offset)
     args = parser.parse_args(argv)
     _, pose_net = build_models(load_checkpoint(Path(args.pose_checkpoint)))
     if pose_net is None:

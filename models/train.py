@@ -12,7 +12,8 @@ resumes, so a long run is a series of ``--max-minutes`` segments.  Checkpoints h
 and plain containers and load with torch.load(weights_only=True).
 
 Schedule (``--schedule cosine``): linear warm-up over ``--warmup-steps``, then cosine decay to
-``--lr-floor`` x lr at ``--total-steps``; a pretrained encoder's parameters get
+``--lr-floor`` x lr at ``--total-steps``, counted from step ``--cycle-start`` (0; a later
+step restarts the cycle on a resumed run's weights); a pretrained encoder's parameters get
 ``--encoder-lr-scale`` x that, and its BatchNorm statistics stay frozen (``--frozen-bn``, the
 default for a pretrained encoder: batches of 16 on a CPU make batch statistics noisy).
 Gradients are clipped to norm ``--clip-grad``.
@@ -103,6 +104,9 @@ class TrainConfig:
         0, "cosine: the step at which lr reaches the floor; 0 = --steps (give it when a later segment raises --steps)"
     )
     lr_floor: float = _opt(0.05, "cosine: final lr as a fraction of --lr")
+    cycle_start: int = _opt(
+        0, "cosine: the step its warm-up and decay count from (a warm restart of a resumed run); 0 = step 0"
+    )
     lr_decay_every_samples: int = _opt(200000, "step: lr x lr_decay every this many images (code: 0.9 / 200k)")
     lr_decay: float = _opt(0.9, "step: lr decay factor")
     encoder_lr_scale: float = _opt(0.1, "lr factor of a pretrained encoder's parameters")
@@ -184,7 +188,8 @@ def lr_factor(cfg: TrainConfig, step: int, world: int = 1) -> float:
         return cfg.lr_decay ** (step * cfg.batch * world // cfg.lr_decay_every_samples)
     if cfg.schedule != "cosine":
         raise ValueError(f"unknown schedule {cfg.schedule!r}: cosine | step")
-    total = cfg.total_steps or cfg.steps
+    total = (cfg.total_steps or cfg.steps) - cfg.cycle_start
+    step = max(0, step - cfg.cycle_start)  # a warm restart counts from its first step
     warmup = min(cfg.warmup_steps, total // 10)  # at most a tenth of the schedule
     if step < warmup:
         return (step + 1) / warmup
@@ -340,6 +345,8 @@ class Trainer:
             raise SystemExit(f"--camera-jitter {cfg.camera_jitter}: a share, between 0 and 1")
         if cfg.camera_jitter and not cfg.framing:
             raise SystemExit("--camera-jitter needs --framing (the error is simulated on the crop's rigid camera)")
+        if cfg.schedule == "cosine" and not 0 <= cfg.cycle_start < (cfg.total_steps or cfg.steps):
+            raise SystemExit(f"--cycle-start {cfg.cycle_start}: a step in [0, --total-steps)")
         if min(cfg.jitter_turn_deg, cfg.jitter_log_distance, cfg.jitter_offset) < 0:
             raise SystemExit("--jitter-turn-deg, --jitter-log-distance, --jitter-offset: sigmas, >= 0")
         if self.world > 1:

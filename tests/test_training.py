@@ -138,6 +138,9 @@ def test_schedule_warms_up_and_decays_to_the_floor():
     assert all(a >= b for a, b in zip(factors[10:], factors[11:]))
     short = TrainConfig(lr=1e-3, warmup_steps=500, steps=20)  # warm-up capped at a tenth: 2 steps
     assert lr_factor(short, 0) == pytest.approx(0.5) and lr_factor(short, 2) == pytest.approx(1.0)
+    restart = TrainConfig(lr=1e-3, warmup_steps=10, total_steps=1110, lr_floor=0.1, cycle_start=1000)
+    assert [lr_factor(restart, 1000 + s) for s in range(130)] == pytest.approx(factors)
+    assert lr_factor(restart, 400) == pytest.approx(0.1)  # before the cycle: its first step's
     step = TrainConfig(schedule="step", batch=16, lr_decay_every_samples=160, lr_decay=0.5)
     assert lr_factor(step, 9) == 1.0 and lr_factor(step, 10) == 0.5
 
@@ -214,6 +217,11 @@ def test_held_out_splits_are_never_trained_on(tiny_dataset, tmp_path):  # noqa: 
     for split in ("heldout", "test"):
         with pytest.raises(SystemExit, match="held-out"):
             Trainer(_args(tiny_dataset, tmp_path, "--split-train", split))
+
+
+def test_a_restart_outside_the_schedule_is_refused(tiny_dataset, tmp_path):  # noqa: F811
+    with pytest.raises(SystemExit, match="--cycle-start 20"):
+        Trainer(_args(tiny_dataset, tmp_path, "--steps", "20", "--cycle-start", "20"))
 
 
 def test_the_camera_network_trains_on_reframed_views(tiny_dataset, tmp_path):  # noqa: F811

@@ -133,8 +133,11 @@ class Scheduler:
             handle, ready, busy = state
             while ready and self.queue and busy < self.in_flight:
                 index = self.queue.popleft()
-                job = self.todo[index]
-                self.tasks[handle.run.remote(job.as_dict())] = (index, aid)
+                job = self.todo[index].as_dict()
+                # an actor that died may have written the mesh (atomically) before its row came
+                # back: its retry rewrites that mesh instead of refusing it as an existing one
+                job["rewrite"] = self.errors.get(index, [""])[-1].endswith(WORKER_DIED)
+                self.tasks[handle.run.remote(job)] = (index, aid)
                 busy += 1
             state[2] = busy
         waiting = list(self.tasks) + list(self.ready_refs)

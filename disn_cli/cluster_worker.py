@@ -98,7 +98,8 @@ class BatchWorker:
                 raise OutputError(f"{job['output']}: {target.parent} is not a folder") from None
             except OSError as exc:
                 raise output.output_error(job["output"], exc, "mesh") from None
-            return mesh_mod.write_mesh_atomic(result.mesh, target, self.fmt, force=self.force)
+            overwrite = self.force or job.get("rewrite", False)
+            return mesh_mod.write_mesh_atomic(result.mesh, target, self.fmt, force=overwrite)
         data = mesh_mod.mesh_bytes(result.mesh, self.fmt)
         fs, path = filesystem(job["target"])
         try:
@@ -108,14 +109,16 @@ class BatchWorker:
         return len(data)
 
     def run(self, job: dict) -> dict:
-        """Reconstruct one job and write its mesh; returns its row (never raises for one input)."""
+        """Reconstruct one job and write its mesh; returns its row (never raises for one input).
+        ``job["rewrite"]`` (the retry of a job whose actor died): an existing mesh is this run's
+        own, written before the death, and is rewritten rather than refused."""
         from disn_cli import pipeline
 
         t0 = time.perf_counter()
         try:
             if self.error is not None:
                 raise ModelError(self.error[0])
-            if self._exists(job):
+            if self._exists(job) and not job.get("rewrite"):
                 if self.skip_existing:
                     return {"input": job["name"], "output": job["output"], "status": "skipped"}
                 if not self.force:

@@ -6,6 +6,7 @@ runs each task in the process), with the shipped model and a real image."""
 from __future__ import annotations
 
 import shutil
+from collections import deque
 
 from disn_cli.cluster_plan import BatchJob
 from disn_cli.cluster_scheduler import WORKER_DIED, Scheduler
@@ -50,7 +51,6 @@ class _Method:
 
 class _Handle:
     def __init__(self, log):
-        self.log = log
         self.run = _Method(lambda job: log.append(job) or {"status": "done", "input": job["name"]})
         self.ready = _Method(lambda: {"error": None})
 
@@ -65,8 +65,6 @@ def test_the_scheduler_marks_only_the_retry_of_a_dead_actor(tmp_path):
     scheduler.errors = {0: [f"chair.png: {WORKER_DIED}"], 1: ["out/chair.obj: already exists"]}
     scheduler.in_flight = 2
     scheduler.tasks = {}
-    from collections import deque
-
     scheduler.queue = deque([0, 1])
     scheduler.ray = type("Ray", (), {"wait": staticmethod(lambda refs, num_returns, timeout: ([], refs))})
     scheduler.ready_refs = {}

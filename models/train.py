@@ -238,6 +238,14 @@ def validation_indices(dataset: ShapeViews, items: int, views: int, seed: int) -
     return out[:items]
 
 
+def validation_key(data: Path | str, split: str, items: list[tuple[str, int]]) -> str:
+    """Names the validation items a best value was measured on: sha1 of the data folder's
+    name, the split and the (shape id, view) items.  A resumed run whose key differs (the data
+    set grew, another split or subset) does not compare its values with the stored best."""
+    text = json.dumps([Path(data).name, split, [[sid, int(v)] for sid, v in items]])
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
 class BatchPlan:
     """The batch sampler: lists of (epoch, item index, position after the batch) from (epoch,
     position) on, each epoch a seeded permutation (this rank's share under DDP)."""
@@ -387,6 +395,7 @@ class Trainer:
         )
         self.val_set = ShapeViews(cfg.data, cfg.split_val, cfg.points, cfg.surface_points, cfg.seed + 1, **data)
         self.val_indices = validation_indices(self.val_set, cfg.val_items, cfg.val_views, cfg.seed)
+        self.val_key = validation_key(cfg.data, cfg.split_val, [self.val_set.items[i] for i in self.val_indices])
         self.step = 0
         self.epoch = 0
         self.position = 0  # index into this epoch's permutation
@@ -461,6 +470,16 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         if self.rank == 0:
             print(f"resumed {self.ckpt_path} at step {self.step}", flush=True)
+        if self.best is not None and self.best.get("val_key") != self.val_key:
+            # a value measured on other items (a grown data set, another split or subset) is no
+            # bar for this run's: selection restarts at the next validation
+            if self.rank == 0:
+                print(
+                    f"best.pt's {self.best['metric']} {self.best['value']:.4g} (step {self.best['step']}) was measured "
+                    "on other validation items; selection restarts",
+                    flush=True,
+                )
+            self.best = None
 
     @staticmethod
     def _load_optimiser(opt, saved: dict) -> None:
@@ -670,7 +689,7 @@ class Trainer:
             return False
         if self.best is not None and self.best["metric"] == chosen[0] and chosen[1] >= self.best["value"]:
             return False
-        self.best = {"metric": chosen[0], "value": chosen[1], "step": self.step, **metrics}
+        self.best = {"metric": chosen[0], "value": chosen[1], "step": self.step, "val_key": self.val_key, **metrics}
         if self.rank == 0:
             self._save(self.state(with_optimisers=False), self.best_path)
         return True

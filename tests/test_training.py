@@ -171,6 +171,27 @@ def test_resume_continues_step_schedule_and_best(tiny_dataset, tmp_path):  # noq
     assert best["step"] == 2 * (1 + int(np.argmin(values))) and best["best"]["value"] == pytest.approx(min(values))
 
 
+def test_a_resumed_run_on_other_validation_items_restarts_selection(tiny_dataset, tmp_path, capsys):  # noqa: F811
+    # a best value measured on other items (here a stored value below any real L1, as after the
+    # data set grew) must not keep the resumed run from writing a best.pt of its own
+    run = tmp_path / "run"
+    Trainer(_args(tiny_dataset, run, "--steps", "2")).run()
+    state = load_checkpoint(run / "checkpoint.pt")
+    assert state["best"]["val_key"]
+    state["best"] = {**state["best"], "value": 0.0, "val_key": "other items"}
+    torch.save(state, run / "checkpoint.pt")
+    (run / "best.pt").unlink()
+    resumed = Trainer(_args(tiny_dataset, run, "--steps", "4"))
+    assert resumed.best is None
+    assert "measured on other validation items; selection restarts" in capsys.readouterr().out
+    resumed.run()
+    best = load_checkpoint(run / "best.pt")
+    assert best["step"] == 4 and best["best"]["value"] > 0.0
+    # the same items again: the stored best stands
+    again = Trainer(_args(tiny_dataset, run, "--steps", "6"))
+    assert again.best is not None and again.best["step"] == 4
+
+
 def test_validate_only_reports_the_checkpoints_metrics(tiny_dataset, tmp_path, capsys):  # noqa: F811
     from models.train import main
 

@@ -7,7 +7,8 @@ ground-truth cameras; both can run in one process over the same batches).
 A run folder holds checkpoint.pt (everything needed to resume: configs, weights, optimiser
 states, step, data position; the learning-rate schedule is a function of the step), best.pt (the
 networks at the best validation so far: SDF L1, or sign accuracy for ``binary``, or the camera's
-d_2D when only the camera network trains), log.csv, loss_curve.png.  Rerunning the same command
+d_2D when only the camera network trains; a value measured on other validation items, as after
+the data set grew, does not count), log.csv, loss_curve.png.  Rerunning the same command
 resumes, so a long run is a series of ``--max-minutes`` segments.  Checkpoints hold only tensors
 and plain containers and load with torch.load(weights_only=True).
 

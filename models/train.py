@@ -475,9 +475,10 @@ class Trainer:
             # a value measured on other items (a grown data set, another split or subset) is no
             # bar for this run's: selection restarts at the next validation
             if self.rank == 0:
+                where = "on other validation items" if "val_key" in self.best else "on unrecorded validation items"
                 print(
                     f"best.pt's {self.best['metric']} {self.best['value']:.4g} (step {self.best['step']}) was measured "
-                    "on other validation items; selection restarts",
+                    f"{where}; selection restarts",
                     flush=True,
                 )
             self.best = None

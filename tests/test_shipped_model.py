@@ -34,18 +34,18 @@ def test_manifest_checks_out_and_is_small():
 # Regression guards on the shipped model, as a user checks a reconstruction, at the tests' 64^3: the
 # mesh against the example's own ground truth (F-score at 5 % of the cube, `disn evaluate`), its
 # silhouette through its own estimated camera against the input's foreground, and the int8 point
-# part against fp32.  The shipped model (0.6.0) measures F@5% 0.966 (chair) / 0.445 (sofa),
-# silhouette IoU 0.73 / 0.53 (its SDF network, trained through camera errors, no longer bends the
-# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.979
+# part against fp32.  The shipped model (0.6.1) measures F@5% 0.972 (chair) / 0.440 (sofa),
+# silhouette IoU 0.79 / 0.54 (its SDF network, trained through camera errors, no longer bends the
+# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.978
 # (chair); docs/MODEL_CARD.md has the 128^3 figures.  The F-score and silhouette bounds sit about
 # 0.05 below, the int8 bound at about twice today's volume difference: float differences between
 # machines change the field far less than the int8 weights do, and those move the chair's F@5% by
-# 0.001, while a clearly worse shape network, a camera network that places the mesh wrongly or a
+# 0.002, while a clearly worse shape network, a camera network that places the mesh wrongly or a
 # broken quantisation fall below.  They are re-measured for a new shipped model.
-CHAIR_MIN_FSCORE5 = 0.91
+CHAIR_MIN_FSCORE5 = 0.92
 EXAMPLE_GUARDS = {  # name: (minimum F@5% against the ground truth, minimum silhouette IoU)
-    "chair.png": (CHAIR_MIN_FSCORE5, 0.68),
-    "sofa.jpg": (0.39, 0.48),
+    "chair.png": (CHAIR_MIN_FSCORE5, 0.74),
+    "sofa.jpg": (0.39, 0.49),
 }
 INT8_MIN_VOLUME_IOU = 0.95
 

@@ -427,7 +427,9 @@ def test_evaluate_refuses_degenerate_meshes_and_point_counts(tmp_path):
 def test_sigint_during_start_up_is_130_without_a_traceback(models, tmp_path):
     photo = _img(tmp_path / "in")
     cmd = [sys.executable, "-m", "disn_cli", "reconstruct", str(photo), "-o", str(tmp_path / "a.obj")]
-    cmd += ["--model", str(models["torus"]), "--resolution", "256", "--dense", "--force", "-q"]
+    # a dense 512^3 grid: seconds of work even on a fast machine, so that the run is still going
+    # at the longest delay (at 256^3 a fast machine finished before it and exited 0)
+    cmd += ["--model", str(models["torus"]), "--resolution", "512", "--dense", "--force", "-q"]
     # from the moment numpy (the first of disn's own imports) is mapped, through the imports of
     # onnxruntime, scipy and the model load
     for delay in (0.0, 0.01, 0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0):

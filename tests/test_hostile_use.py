@@ -428,7 +428,7 @@ def test_sigint_during_start_up_is_130_without_a_traceback(models, tmp_path):
     photo = _img(tmp_path / "in")
     cmd = [sys.executable, "-m", "disn_cli", "reconstruct", str(photo), "-o", str(tmp_path / "a.obj")]
     # a dense 512^3 grid: seconds of work even on a fast machine, so that the run is still going
-    # at the longest delay (at 256^3 a fast machine finished before it and exited 0)
+    # at the longest delay (a 256^3 run can finish before it on a fast machine)
     cmd += ["--model", str(models["torus"]), "--resolution", "512", "--dense", "--force", "-q"]
     # from the moment numpy (the first of disn's own imports) is mapped, through the imports of
     # onnxruntime, scipy and the model load

@@ -6,6 +6,8 @@ One item is one (shape, view) pair:
     points          (P, 3) float32 object frame, sdf (P,) float32 metric SDF (negative inside)
     surface_points  (S, 3) float32 object frame, for the camera loss and d_2D / d_3D
     category        int index into the data set's category list
+    symmetry        (T,) bool over models.symmetry's candidate turns: the shape's turn symmetries
+                    (the data set's symmetries.json; the identity alone where it has none)
 Random draws (which points, the augmentation) depend only on (seed, epoch, index), so a run is
 deterministic, whatever the number of DataLoader workers, and a resumed run draws what the
 uninterrupted one would have.
@@ -40,6 +42,7 @@ from torch.utils.data import Dataset
 from disn_cli import conventions as cv
 from disn_cli.image import LoadedImage, prepare_model_input
 from models.sdf import band_count
+from models.symmetry import SYMMETRIES_FILE, symmetry_mask
 
 
 def load_rgba(path: Path) -> np.ndarray:
@@ -213,6 +216,9 @@ class ShapeViews(Dataset):
             raise ValueError(f"uniform_share must be in [0, 1], got {uniform_share}")
         self.uniform_share = uniform_share
         self.camera_jitter = camera_jitter
+        # the shapes' turn symmetries (models.symmetry), None for a data set indexed before they were
+        symmetries_path = self.root / SYMMETRIES_FILE
+        self.symmetries = json.loads(symmetries_path.read_text()) if symmetries_path.exists() else None
         self._samples: dict[str, tuple] = {}
 
     def __len__(self) -> int:
@@ -270,4 +276,5 @@ class ShapeViews(Dataset):
             "sdf": torch.from_numpy(sdf[pick]),
             "surface_points": torch.from_numpy(surface[spick]),
             "category": self.categories.index(sid.split("/")[0]),
+            "symmetry": torch.from_numpy(symmetry_mask((self.symmetries or {}).get(sid, [0]))),
         }

@@ -26,6 +26,7 @@ from torch import nn
 
 from disn_cli import conventions as cv
 from models.encoders import LITE0_MAP_CHANNELS, Lite0Encoder, lite0_map_sizes
+from models.symmetry import candidate_turns
 
 VGG16_BLOCKS = (2, 2, 3, 3, 3)
 VGG16_WIDTHS = (64, 128, 256, 512, 512)
@@ -447,11 +448,37 @@ class PoseNet(nn.Module):
         return {"RT": RT, "R": R, "t": t, "ratio": ratio}
 
 
-def camera_loss(RT_pred, RT_gt, points) -> torch.Tensor:
-    """L_cam: mean squared distance of (B, N, 3) points mapped by predicted vs true RT (camera space)."""
+def symmetric_cameras(RT: torch.Tensor) -> torch.Tensor:
+    """(B, T, 3, 4): each camera RT (B, 3, 4) with the object turned first by every candidate turn
+    of :mod:`models.symmetry` (R' = R turn, t kept; T = len(TURN_ANGLES_DEG), index 0 the
+    identity).  For a turn that maps the shape onto itself the turned camera sees the same image."""
+    turns = torch.from_numpy(candidate_turns()).to(RT)
+    rotations = RT[:, None, :, :3] @ turns[None]
+    return torch.cat([rotations, RT[:, None, :, 3:].expand(-1, len(turns), -1, -1)], dim=3)
+
+
+def symmetric_min(values: torch.Tensor, symmetry: torch.Tensor) -> torch.Tensor:
+    """(B,) the smallest of values (B, T) over each sample's symmetries, symmetry (B, T) bool
+    (column 0, the identity, always counts)."""
+    allowed = symmetry.clone()
+    allowed[:, 0] = True
+    return values.masked_fill(~allowed, float("inf")).min(dim=1).values
+
+
+def camera_loss(RT_pred, RT_gt, points, symmetry=None) -> torch.Tensor:
+    """L_cam: mean squared distance of (B, N, 3) points mapped by predicted vs true RT (camera space).
+
+    ``symmetry`` (B, T) bool, the shapes' turn symmetries (``models.symmetry``): each sample then
+    takes the nearest of the true camera's turned copies (:func:`symmetric_cameras`) that see the
+    same image, so an unobservable turn neither costs nor pulls the prediction half-way."""
     a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
-    b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
-    return ((a - b) ** 2).sum(-1).mean()
+    if symmetry is None:
+        b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
+        return ((a - b) ** 2).sum(-1).mean()
+    cams = symmetric_cameras(RT_gt)
+    b = points[:, None] @ cams[..., :3].transpose(2, 3) + cams[:, :, None, :, 3]
+    per_turn = ((a[:, None] - b) ** 2).sum(-1).mean(-1)
+    return symmetric_min(per_turn, symmetry).mean()
 
 
 def reframed_camera(RT_gt, K_model, K_gt) -> torch.Tensor:
@@ -496,25 +523,36 @@ def camera_error_parts(RT_pred, RT_true) -> dict[str, torch.Tensor]:
     }
 
 
-def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points) -> torch.Tensor:
+def camera_loss_reframed(RT_pred, K_model, RT_gt, K_gt, points, symmetry=None) -> torch.Tensor:
     """L_cam for re-cropped views (true camera K_gt = A K, RT_gt) whose predicted RT the CLI reads
     with the fixed model intrinsics K_model (3, 3): :func:`camera_loss` against
     :func:`reframed_camera`.  (A loss on the reprojection alone lets an unsure network shrink the
-    object by moving the camera away; this camera-space one does not.)"""
-    return camera_loss(RT_pred, reframed_camera(RT_gt, K_model, K_gt), points)
+    object by moving the camera away; this camera-space one does not.)  ``symmetry``: as there."""
+    return camera_loss(RT_pred, reframed_camera(RT_gt, K_model, K_gt), points, symmetry)
 
 
-def camera_errors(RT_pred, RT_gt, K, points, K_pred=None) -> tuple[torch.Tensor, torch.Tensor]:
+def camera_errors(RT_pred, RT_gt, K, points, K_pred=None, symmetry=None) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-sample (d_3D, d_2D px): mean camera-space distance and mean reprojection error.
 
     ``K_pred``: intrinsics the predicted RT is read with (default ``K``, the true camera's);
-    re-cropped views pass the fixed model intrinsics, their d_2D then measured in the crop."""
-    a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
-    b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
-    d3 = (a - b).norm(dim=-1).mean(1)
+    re-cropped views pass the fixed model intrinsics, their d_2D then measured in the crop.
+    ``symmetry`` (B, T) bool: the symmetry-aware errors, each the smallest over the true camera's
+    turned copies that see the same image (:func:`symmetric_cameras`); None: the paper's."""
     K_pred = K if K_pred is None else K_pred.expand_as(K)
-    d2 = (project_points(points, K_pred, RT_pred) - project_points(points, K, RT_gt)).norm(dim=-1).mean(1)
-    return d3, d2
+    a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
+    uv_pred = project_points(points, K_pred, RT_pred)
+    if symmetry is None:
+        b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
+        d3 = (a - b).norm(dim=-1).mean(1)
+        d2 = (uv_pred - project_points(points, K, RT_gt)).norm(dim=-1).mean(1)
+        return d3, d2
+    cams = symmetric_cameras(RT_gt)
+    d3s, d2s = [], []
+    for i in range(cams.shape[1]):
+        b = points @ cams[:, i, :, :3].transpose(1, 2) + cams[:, i, None, :, 3]
+        d3s.append((a - b).norm(dim=-1).mean(1))
+        d2s.append((uv_pred - project_points(points, K, cams[:, i])).norm(dim=-1).mean(1))
+    return symmetric_min(torch.stack(d3s, 1), symmetry), symmetric_min(torch.stack(d2s, 1), symmetry)
 
 
 def count_parameters(module: nn.Module) -> int:

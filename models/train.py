@@ -147,6 +147,12 @@ class TrainConfig:
     jitter_turn_deg: float = _opt(12.0, "--camera-jitter: sigma of the object's turn about its origin, degrees")
     jitter_log_distance: float = _opt(0.08, "--camera-jitter: sigma of the log camera distance factor")
     jitter_offset: float = _opt(0.02, "--camera-jitter: sigma of the image offset of the centre, focal lengths")
+    camera_symmetry: bool = _opt(
+        False,
+        "camera network: each item's loss takes the nearest of the true camera's copies turned by the shape's turn "
+        "symmetries (the data set's symmetries.json, models.symmetry), so that turns no image can tell apart are "
+        "not averaged into a half-way camera; best.pt then follows the symmetry-aware val d_2D",
+    )
     validate_only: bool = _opt(
         False,
         "train nothing: print the validation metrics of the run folder's checkpoint.pt as JSON (the same subset "
@@ -395,6 +401,11 @@ class Trainer:
             **data,
         )
         self.val_set = ShapeViews(cfg.data, cfg.split_val, cfg.points, cfg.surface_points, cfg.seed + 1, **data)
+        if cfg.camera_symmetry and self.train_set.symmetries is None:
+            raise SystemExit(
+                f"--camera-symmetry: {cfg.data} has no symmetries.json; "
+                f"write it with: python -m models.data index {cfg.data}"
+            )
         self.val_indices = validation_indices(self.val_set, cfg.val_items, cfg.val_views, cfg.seed)
         self.val_key = validation_key(cfg.data, cfg.split_val, [self.val_set.items[i] for i in self.val_indices])
         self.step = 0
@@ -609,12 +620,13 @@ class Trainer:
                 freeze_batch_norm(self.pose_net.encoder)
             keep = self.has_frame(batch["category"])
             if keep.any():
-                b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points")}
+                b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points", "symmetry")}
                 out = self.ddp_pose(self.pose_input(b["image"]))
+                symmetry = b["symmetry"] if self.cfg.camera_symmetry else None
                 if self.cfg.framing:
-                    loss = camera_loss_reframed(out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"])
+                    loss = camera_loss_reframed(out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"], symmetry)
                 else:
-                    loss = camera_loss(out["RT"], b["RT"], b["surface_points"])
+                    loss = camera_loss(out["RT"], b["RT"], b["surface_points"], symmetry)
                 losses["cam_grad_norm"] = self._update(self.pose_net, self.opt_pose, loss)
                 losses["cam_loss"] = loss.item()
         return losses
@@ -626,7 +638,7 @@ class Trainer:
         idx = self.val_indices
         if not idx:
             return metrics
-        l1, sign, d2, d3, weights, l1_jittered = [], [], [], [], [], []
+        l1, sign, d2, d3, weights, l1_jittered, d2_sym = [], [], [], [], [], [], []
         jitter = self.jitter_config()
         if jitter is not None:
             jitter = dataclasses.replace(jitter, share=1.0)
@@ -652,15 +664,17 @@ class Trainer:
             if self.pose_net is not None:
                 self.pose_net.eval()
                 RT = self.pose_net(self.pose_input(b["image"]))["RT"]
-                if self.cfg.framing:  # d_2D in the crop's pixels, d_3D against the crop's rigid camera
-                    e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=self.pose_K)[1]
-                    RT_crop = reframed_camera(b["RT"], self.pose_K, b["K"])
-                    e3 = camera_errors(RT, RT_crop, b["K"], b["surface_points"])[0]  # d_3D uses no K
-                else:
-                    e3, e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"])
+                K_pred = self.pose_K if self.cfg.framing else None  # framing: d_2D in the crop's pixels
+                e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred)[1]
+                # d_3D (it uses no K) against the crop's rigid camera when framed
+                RT_true = reframed_camera(b["RT"], self.pose_K, b["K"]) if self.cfg.framing else b["RT"]
+                e3 = camera_errors(RT, RT_true, b["K"], b["surface_points"])[0]
                 framed = self.has_frame(b["category"])
                 d3 += e3[framed].tolist()
                 d2 += e2[framed].tolist()
+                if self.val_set.symmetries is not None:
+                    sym = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred, symmetry=b["symmetry"])
+                    d2_sym += sym[1][framed].tolist()
         if l1:
             metrics["val_sdf_l1"] = float(np.average(l1, weights=weights))
         if l1_jittered:
@@ -670,6 +684,8 @@ class Trainer:
         if d2:
             metrics["val_d2d_px"] = float(np.mean(d2))
             metrics["val_d3d"] = float(np.mean(d3))
+        if d2_sym:
+            metrics["val_d2d_sym_px"] = float(np.mean(d2_sym))
         return metrics
 
     def selection(self, metrics: dict) -> tuple[str, float] | None:
@@ -681,6 +697,8 @@ class Trainer:
             if "val_sign_acc" in metrics:
                 return "val_sign_error", 1.0 - metrics["val_sign_acc"]
             return None
+        if self.cfg.camera_symmetry and "val_d2d_sym_px" in metrics:
+            return "val_d2d_sym_px", metrics["val_d2d_sym_px"]
         if "val_d2d_px" in metrics:
             return "val_d2d_px", metrics["val_d2d_px"]
         return None
@@ -707,6 +725,7 @@ class Trainer:
         "val_sdf_l1_jittered",
         "val_sign_acc",
         "val_d2d_px",
+        "val_d2d_sym_px",
         "val_d3d",
         "sdf_grad_norm",
         "cam_grad_norm",
@@ -808,7 +827,9 @@ def plot_curves(csv_path: Path, png_path: Path) -> None:
 
     rows = list(csv.DictReader(open(csv_path)))
     series = [
-        k for k in ("sdf_loss", "cam_loss", "val_sdf_l1", "val_sign_acc", "val_d2d_px") if any(r.get(k) for r in rows)
+        k
+        for k in ("sdf_loss", "cam_loss", "val_sdf_l1", "val_sign_acc", "val_d2d_px", "val_d2d_sym_px")
+        if any(r.get(k) for r in rows)
     ]
     if not rows or not series:
         return

@@ -4,7 +4,9 @@ For views of a split re-cropped as the CLI frames them, the camera network's RT 
 fixed model intrinsics, as the CLI reads it) is compared with the crop's rigid camera
 (:func:`models.networks.reframed_camera`), split into the parts :func:`models.networks.perturbed_camera`
 models: the object's turn about its origin (degrees), the distance factor and the image offset
-of the object's centre (focal lengths); plus d_2D (crop pixels, mean over surface points).  The
+of the object's centre (focal lengths); plus d_2D (crop pixels, mean over surface points) and,
+where the data set records its shapes' turn symmetries (symmetries.json), the symmetry-aware
+d_2D (the nearest of the true camera's copies turned by a symmetry, ``models.symmetry``).  The
 same table for the jitter's draws (every item jittered) shows whether its sigmas match.
 
     python scripts/camera_error_stats.py --pose-checkpoint models/checkpoints/lite0_camera_candidate.pt \\
@@ -40,11 +42,42 @@ def parts_table(name: str, RT: torch.Tensor, rigid: torch.Tensor, K_model: torch
         "centre offset, focal lengths": parts["offset"],
         "d_2D, crop px": d2,
     }
+    if "symmetry" in batch:
+        values["d_2D symmetry-aware, crop px"] = camera_errors(
+            RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model, symmetry=batch["symmetry"]
+        )[1]
     rows = []
     for quantity, v in values.items():
         v = v.double().numpy()
         q = np.percentile(v, [50, 75, 90])
         rows.append(f"| {name} | {quantity} | {q[0]:.3f} | {v.mean():.3f} | {q[1]:.3f} | {q[2]:.3f} |")
+    return rows
+
+
+def category_table(RT: torch.Tensor, rigid: torch.Tensor, K_model: torch.Tensor, batch: dict, data) -> list[str]:
+    """Per category, rows of the camera network's RT (B, 3, 4) against rigid (B, 3, 4): items,
+    d_2D mean and median, the share turned by more than 45 deg; where the data set records turn
+    symmetries, the symmetry-aware d_2D mean and the share of items whose shape has one."""
+    d2 = camera_errors(RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model)[1].double().numpy()
+    columns = {
+        "d_2D mean": lambda m: f"{d2[m].mean():.1f}",
+        "d_2D median": lambda m: f"{np.median(d2[m]):.1f}",
+        "turned > 45 deg": lambda m: f"{turned[m].mean():.2f}",
+    }
+    turned = camera_error_parts(RT, rigid)["turn_deg"].double().numpy() > 45.0
+    if "symmetry" in batch:
+        aware = camera_errors(
+            RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model, symmetry=batch["symmetry"]
+        )[1].double()
+        symmetric = batch["symmetry"][:, 1:].any(dim=1).numpy()
+        columns["symmetry-aware d_2D mean"] = lambda m: f"{aware.numpy()[m].mean():.1f}"
+        columns["shape turn-symmetric"] = lambda m: f"{symmetric[m].mean():.2f}"
+    rows = ["| category | items | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
+    categories = batch["category"].numpy()
+    for index in sorted(set(categories.tolist())):
+        m = categories == index
+        cells = " | ".join(cell(m) for cell in columns.values())
+        rows.append(f"| {data.categories[index]} | {int(m.sum())} | {cells} |")
     return rows
 
 
@@ -80,7 +113,8 @@ def main(argv=None) -> int:
             )
             truth.append(rigid)
             batches.append(batch)
-    batch = {k: torch.cat([b[k] for b in batches]) for k in ("surface_points", "K", "RT")}
+    keys = ("surface_points", "K", "RT", "category") + (("symmetry",) if data.symmetries is not None else ())
+    batch = {k: torch.cat([b[k] for b in batches]) for k in keys}
     rigid = torch.cat(truth)
     print(f"{len(indices)} items of {args.data} {args.split} (object categories), re-cropped as the CLI frames them")
     print(f"camera network: {args.pose_checkpoint}")
@@ -93,6 +127,9 @@ def main(argv=None) -> int:
     for row in parts_table("camera network", torch.cat(predicted), rigid, K_model, batch):
         print(row)
     for row in parts_table("jitter", torch.cat(simulated), rigid, K_model, batch):
+        print(row)
+    print()
+    for row in category_table(torch.cat(predicted), rigid, K_model, batch, data):
         print(row)
     return 0
 

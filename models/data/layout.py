@@ -6,6 +6,7 @@ On-disk layout (docs/DATA.md describes it in full)::
       dataset.json                 how it was made: source, seed, regime, size, views, counts, split rule
       splits.json                  {"train": [shape ids], "val": [...], "test": [...], "heldout": [...]}
       families.json                {shape id: family variant (procedural) or null (imported)}
+      symmetries.json              {shape id: angles (deg) of the turns about +Y that map it onto itself}
       <category>/<shape_id>/
         mesh.ply                   normalised watertight mesh (object frame), per-face colours
         samples.npz                points (N, 3) float32, sdf (N,) float32, scheme
@@ -36,6 +37,7 @@ import numpy as np
 import trimesh
 
 from disn_cli import conventions as cv
+from models.symmetry import SYMMETRIES_FILE, shape_symmetries
 
 DATASET_VERSION = 1
 
@@ -201,14 +203,16 @@ def _procedural_seed(category: str, folder_name: str) -> int | None:
 
 
 def write_index(root: Path, meta: dict, families: dict[str, str | None] | None = None) -> dict:
-    """(Re)write splits.json, families.json and dataset.json from the finished shape folders.
+    """(Re)write splits.json, families.json, symmetries.json and dataset.json from the finished
+    shape folders.
 
     Re-runnable on any data set folder (``python -m models.data index DIR``).  families.json maps
     every shape id to its family variant (procedural shapes) or null (imported shapes); known
     entries come from ``families``, then from the existing families.json, and a folder named
     ``<category>_<seed:05d>`` of a procedural category that is in neither is rebuilt with
     :func:`procedural_variant`.  Shapes of a held-out family go to "heldout", the others by the
-    seed rule on the folder's number (:func:`split_of_shape`).
+    seed rule on the folder's number (:func:`split_of_shape`).  symmetries.json keeps its known
+    entries and finds those of new shapes (:func:`models.symmetry.shape_symmetries`).
     """
     root = Path(root)
     known: dict[str, str | None] = {}
@@ -233,6 +237,10 @@ def write_index(root: Path, meta: dict, families: dict[str, str | None] | None =
         splits[split_of_shape(category, number, variant)].append(shape_id)
     _write_json_atomic(root / "splits.json", splits)
     _write_json_atomic(root / "families.json", found)
+    known_symmetries = {}
+    if (root / SYMMETRIES_FILE).exists():
+        known_symmetries = json.loads((root / SYMMETRIES_FILE).read_text())
+    _write_json_atomic(root / SYMMETRIES_FILE, shape_symmetries(root, sorted(found), known_symmetries))
     meta = {
         **meta,
         "version": DATASET_VERSION,

@@ -34,11 +34,11 @@ def test_manifest_checks_out_and_is_small():
 # Regression guards on the shipped model, as a user checks a reconstruction, at the tests' 64^3: the
 # mesh against the example's own ground truth (F-score at 5 % of the cube, `disn evaluate`), its
 # silhouette through its own estimated camera against the input's foreground, and the int8 point
-# part against fp32.  The shipped model (0.6.1) measures F@5% 0.972 (chair) / 0.440 (sofa),
-# silhouette IoU 0.79 / 0.54 (its SDF network, trained through camera errors, no longer bends the
-# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.978
-# (chair); docs/MODEL_CARD.md has the 128^3 figures.  The F-score and silhouette bounds sit about
-# 0.05 below, the int8 bound at about twice today's volume difference: float differences between
+# part against fp32.  The shipped model (0.6.2) measures F@5% 0.970 (chair) / 0.435 (sofa),
+# silhouette IoU 0.81 / 0.53 (its SDF network, trained through camera errors, no longer bends the
+# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.981
+# (chair); docs/MODEL_CARD.md has the 128^3 figures.  The F-score and silhouette bounds sit
+# 0.04-0.07 below, the int8 bound at about twice today's volume difference: float differences between
 # machines change the field far less than the int8 weights do, and those move the chair's F@5% by
 # 0.002, while a clearly worse shape network, a camera network that places the mesh wrongly or a
 # broken quantisation fall below.  They are re-measured for a new shipped model.

@@ -59,12 +59,12 @@ def category_table(RT: torch.Tensor, rigid: torch.Tensor, K_model: torch.Tensor,
     d_2D mean and median, the share turned by more than 45 deg; where the data set records turn
     symmetries, the symmetry-aware d_2D mean and the share of items whose shape has one."""
     d2 = camera_errors(RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model)[1].double().numpy()
+    turned = camera_error_parts(RT, rigid)["turn_deg"].double().numpy() > 45.0
     columns = {
         "d_2D mean": lambda m: f"{d2[m].mean():.1f}",
         "d_2D median": lambda m: f"{np.median(d2[m]):.1f}",
         "turned > 45 deg": lambda m: f"{turned[m].mean():.2f}",
     }
-    turned = camera_error_parts(RT, rigid)["turn_deg"].double().numpy() > 45.0
     if "symmetry" in batch:
         aware = camera_errors(
             RT, batch["RT"], batch["K"], batch["surface_points"], K_pred=K_model, symmetry=batch["symmetry"]

@@ -181,10 +181,15 @@ def mlp(widths: list[int], last_activation: bool) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def to_camera(points: torch.Tensor, RT: torch.Tensor) -> torch.Tensor:
+    """(..., N, 3) object-frame points mapped by RT (..., 3, 4) into camera space (..., N, 3)."""
+    return points @ RT[..., :3].transpose(-1, -2) + RT[..., None, :, 3]
+
+
 def project_points(points: torch.Tensor, K: torch.Tensor, RT: torch.Tensor) -> torch.Tensor:
-    """(B, N, 3) object-frame points -> (B, N, 2) pixel coordinates (u right, v down)."""
-    cam = points @ RT[:, :, :3].transpose(1, 2) + RT[:, None, :, 3]
-    uvw = cam @ K.transpose(1, 2)
+    """(..., N, 3) object-frame points -> (..., N, 2) pixel coordinates (u right, v down), with
+    K (..., 3, 3) and RT (..., 3, 4) broadcast over the leading dimensions."""
+    uvw = to_camera(points, RT) @ K.transpose(-1, -2)
     z = uvw[..., 2:3].clamp(min=1e-6)
     return uvw[..., :2] / z
 
@@ -465,20 +470,26 @@ def symmetric_min(values: torch.Tensor, symmetry: torch.Tensor) -> torch.Tensor:
     return values.masked_fill(~allowed, float("inf")).min(dim=1).values
 
 
+def _true_cameras(RT_gt: torch.Tensor, symmetry) -> torch.Tensor:
+    """(B, T, 3, 4): the true cameras alone (T = 1), or with their turned copies when the shapes'
+    ``symmetry`` (B, T) is given (:func:`symmetric_cameras`)."""
+    return RT_gt[:, None] if symmetry is None else symmetric_cameras(RT_gt)
+
+
+def _best_turn(values: torch.Tensor, symmetry) -> torch.Tensor:
+    """(B,) per-turn values (B, T) of :func:`_true_cameras`: the identity's, or the best symmetric one."""
+    return values[:, 0] if symmetry is None else symmetric_min(values, symmetry)
+
+
 def camera_loss(RT_pred, RT_gt, points, symmetry=None) -> torch.Tensor:
     """L_cam: mean squared distance of (B, N, 3) points mapped by predicted vs true RT (camera space).
 
     ``symmetry`` (B, T) bool, the shapes' turn symmetries (``models.symmetry``): each sample then
     takes the nearest of the true camera's turned copies (:func:`symmetric_cameras`) that see the
     same image, so an unobservable turn neither costs nor pulls the prediction half-way."""
-    a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
-    if symmetry is None:
-        b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
-        return ((a - b) ** 2).sum(-1).mean()
-    cams = symmetric_cameras(RT_gt)
-    b = points[:, None] @ cams[..., :3].transpose(2, 3) + cams[:, :, None, :, 3]
-    per_turn = ((a[:, None] - b) ** 2).sum(-1).mean(-1)
-    return symmetric_min(per_turn, symmetry).mean()
+    points = points[:, None]
+    per_turn = ((to_camera(points, RT_pred[:, None]) - to_camera(points, _true_cameras(RT_gt, symmetry))) ** 2).sum(-1)
+    return _best_turn(per_turn.mean(-1), symmetry).mean()
 
 
 def reframed_camera(RT_gt, K_model, K_gt) -> torch.Tensor:
@@ -539,20 +550,11 @@ def camera_errors(RT_pred, RT_gt, K, points, K_pred=None, symmetry=None) -> tupl
     ``symmetry`` (B, T) bool: the symmetry-aware errors, each the smallest over the true camera's
     turned copies that see the same image (:func:`symmetric_cameras`); None: the paper's."""
     K_pred = K if K_pred is None else K_pred.expand_as(K)
-    a = points @ RT_pred[:, :, :3].transpose(1, 2) + RT_pred[:, None, :, 3]
-    uv_pred = project_points(points, K_pred, RT_pred)
-    if symmetry is None:
-        b = points @ RT_gt[:, :, :3].transpose(1, 2) + RT_gt[:, None, :, 3]
-        d3 = (a - b).norm(dim=-1).mean(1)
-        d2 = (uv_pred - project_points(points, K, RT_gt)).norm(dim=-1).mean(1)
-        return d3, d2
-    cams = symmetric_cameras(RT_gt)
-    d3s, d2s = [], []
-    for i in range(cams.shape[1]):
-        b = points @ cams[:, i, :, :3].transpose(1, 2) + cams[:, i, None, :, 3]
-        d3s.append((a - b).norm(dim=-1).mean(1))
-        d2s.append((uv_pred - project_points(points, K, cams[:, i])).norm(dim=-1).mean(1))
-    return symmetric_min(torch.stack(d3s, 1), symmetry), symmetric_min(torch.stack(d2s, 1), symmetry)
+    points, RT_pred, truth = points[:, None], RT_pred[:, None], _true_cameras(RT_gt, symmetry)
+    d3 = (to_camera(points, RT_pred) - to_camera(points, truth)).norm(dim=-1).mean(-1)
+    uv_pred = project_points(points, K_pred[:, None], RT_pred)
+    d2 = (uv_pred - project_points(points, K[:, None], truth)).norm(dim=-1).mean(-1)
+    return _best_turn(d3, symmetry), _best_turn(d2, symmetry)
 
 
 def count_parameters(module: nn.Module) -> int:

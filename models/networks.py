@@ -444,7 +444,7 @@ class PoseNet(nn.Module):
             rest = out[:, 7:]
         else:
             ratio = None
-            t = out[:, 6:9] + torch.tensor([0.0, 0.0, cv.CAMERA_DISTANCE_UNIT * 0.8])
+            t = out[:, 6:9] + out.new_tensor([0.0, 0.0, cv.CAMERA_DISTANCE_UNIT * 0.8])
             rest = out[:, 9:]
         if self.config.predict_shift:
             shift = torch.tanh(rest[:, :3]) * cv.VIEW_REGIMES["hard"]["shift"]

@@ -3,6 +3,7 @@ ground-truth cameras; both can run in one process over the same batches).
 
     python -m models.train --data DATA --out runs/default --preset slim --max-minutes 100
     torchrun --nproc-per-node 2 -m models.train --data DATA --out runs/ddp ...   (DDP, gloo on CPU)
+    python -m models.train ... --device cuda      (a GPU; torchrun with --device cuda: one GPU a process, NCCL)
 
 A run folder holds checkpoint.pt (everything needed to resume: configs, weights, optimiser
 states, step, data position; the learning-rate schedule is a function of the step), best.pt (the
@@ -10,7 +11,8 @@ networks at the best validation so far: SDF L1, or sign accuracy for ``binary``,
 d_2D when only the camera network trains; a value measured on other validation items, as after
 the data set grew, does not count), log.csv, loss_curve.png.  Rerunning the same command
 resumes, so a long run is a series of ``--max-minutes`` segments.  Checkpoints hold only tensors
-and plain containers and load with torch.load(weights_only=True).
+and plain containers and load with torch.load(weights_only=True); they hold CPU tensors whatever
+``--device`` trained them, so a run moves between a CPU and a GPU machine.
 
 Schedule (``--schedule cosine``): linear warm-up over ``--warmup-steps``, then cosine decay to
 ``--lr-floor`` x lr at ``--total-steps``, counted from step ``--cycle-start`` (0; a later
@@ -121,6 +123,11 @@ class TrainConfig:
     predict_shift: bool = _opt(False, "pose shift head (for 'hard' views)")
     seed: int = _opt(0, "seed of weights init and data order")
     threads: int = _opt(0, "torch intra-op threads; 0 = torch default")
+    device: str = _opt(
+        "cpu",
+        "where the networks train: cpu | cuda | cuda:N (batches move there after loading; checkpoints are "
+        "written with CPU tensors, so a run resumes on either)",
+    )
     val_every: int = _opt(500, "validate every this many steps")
     val_items: int = _opt(192, "validation (shape, view) items at most: shapes evenly spread over the split")
     val_views: int = _opt(4, "validation views per shape, a seeded uniform draw; 0 = all views")
@@ -296,6 +303,44 @@ def collate(items: list[dict]) -> dict:
     return {k: torch.stack([torch.as_tensor(it[k]) for it in items]) for k in items[0]}
 
 
+def to_device(batch: dict, device: torch.device) -> dict:
+    """A collated batch's tensors on ``device`` (unchanged on the CPU)."""
+    if device.type == "cpu":
+        return batch
+    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+
+
+def on_cpu(value):
+    """A state dict (nested dicts/lists of tensors) with every tensor on the CPU: checkpoints
+    load anywhere with map_location-free readers and resume on another device."""
+    if isinstance(value, torch.Tensor):
+        return value.detach().cpu()
+    if isinstance(value, dict):
+        return {k: on_cpu(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(on_cpu(v) for v in value)
+    return value
+
+
+def training_device(name: str) -> torch.device:
+    """--device as a torch.device; a clear error (SystemExit) when it names no usable device."""
+    try:
+        device = torch.device(name)
+    except (RuntimeError, ValueError):
+        raise SystemExit(f"--device {name}: not a device (cpu, cuda, cuda:N)") from None
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise SystemExit(f"--device {name}: this torch build or machine has no CUDA device")
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            raise SystemExit(f"--device {name}: only {torch.cuda.device_count()} CUDA device(s)")
+        torch.backends.cuda.matmul.allow_tf32 = True  # Ampere and later: TF32 matmuls and convolutions
+        torch.backends.cudnn.allow_tf32 = True
+        torch.backends.cudnn.benchmark = True  # fixed input sizes
+    elif device.type != "cpu":
+        raise SystemExit(f"--device {name}: only cpu and cuda are supported")
+    return device
+
+
 def _worker_init(_):
     torch.set_num_threads(1)
 
@@ -364,20 +409,25 @@ class Trainer:
             raise SystemExit(f"--cycle-start {cfg.cycle_start}: a step in [0, --total-steps)")
         if min(cfg.jitter_turn_deg, cfg.jitter_log_distance, cfg.jitter_offset) < 0:
             raise SystemExit("--jitter-turn-deg, --jitter-log-distance, --jitter-offset: sigmas, >= 0")
-        if self.world > 1:
-            torch.distributed.init_process_group("gloo")
         if cfg.threads:
             torch.set_num_threads(cfg.threads)
+        self.device = training_device(cfg.device)
+        if self.world > 1:
+            if self.device.type == "cuda":  # one GPU a process (torchrun's LOCAL_RANK)
+                self.device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+                torch.cuda.set_device(self.device)
+            torch.distributed.init_process_group("nccl" if self.device.type == "cuda" else "gloo")
         self.out = Path(cfg.out)
         self.out.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(cfg.seed)
         sdf_cfg, pose_cfg = network_configs(cfg)
         self.sdf_cfg = sdf_cfg if cfg.train in ("sdf", "both") else None
         self.pose_cfg = pose_cfg if cfg.train in ("pose", "both") else None
-        self.sdf_net = SDFNet(self.sdf_cfg) if self.sdf_cfg else None
-        self.pose_net = PoseNet(self.pose_cfg) if self.pose_cfg else None
+        # on the device before the optimisers see their parameters
+        self.sdf_net = SDFNet(self.sdf_cfg).to(self.device) if self.sdf_cfg else None
+        self.pose_net = PoseNet(self.pose_cfg).to(self.device) if self.pose_cfg else None
         # the intrinsics the CLI reads the camera network's RT with (the export's K)
-        self.pose_K = torch.tensor(cv.intrinsics(pose_cfg.image_size_px), dtype=torch.float32)
+        self.pose_K = torch.tensor(cv.intrinsics(pose_cfg.image_size_px), dtype=torch.float32, device=self.device)
         self.opt_sdf = optimiser(self.sdf_net, cfg) if self.sdf_net else None
         self.opt_pose = optimiser(self.pose_net, cfg) if self.pose_net else None
         categories = [c for c in cfg.categories.split(",") if c] or None
@@ -454,6 +504,8 @@ class Trainer:
     def _wrap(self, net):
         if net is None or self.world == 1:
             return net
+        if self.device.type == "cuda":
+            return torch.nn.parallel.DistributedDataParallel(net, device_ids=[self.device.index])
         return torch.nn.parallel.DistributedDataParallel(net)
 
     def _resume(self, state: dict) -> None:
@@ -517,10 +569,10 @@ class Trainer:
             "train_config": dataclasses.asdict(self.cfg),
             "sdf_config": dataclasses.asdict(self.sdf_cfg) if self.sdf_cfg else None,
             "pose_config": dataclasses.asdict(self.pose_cfg) if self.pose_cfg else None,
-            "sdf_state": self.sdf_net.state_dict() if self.sdf_net else None,
-            "pose_state": self.pose_net.state_dict() if self.pose_net else None,
-            "opt_sdf": self.opt_sdf.state_dict() if self.opt_sdf and with_optimisers else None,
-            "opt_pose": self.opt_pose.state_dict() if self.opt_pose and with_optimisers else None,
+            "sdf_state": on_cpu(self.sdf_net.state_dict()) if self.sdf_net else None,
+            "pose_state": on_cpu(self.pose_net.state_dict()) if self.pose_net else None,
+            "opt_sdf": on_cpu(self.opt_sdf.state_dict()) if self.opt_sdf and with_optimisers else None,
+            "opt_pose": on_cpu(self.opt_pose.state_dict()) if self.opt_pose and with_optimisers else None,
             "schedule": {
                 "name": self.cfg.schedule,
                 "lr": self.cfg.lr,
@@ -564,6 +616,7 @@ class Trainer:
             worker_init_fn=_worker_init if self.cfg.workers else None,
             prefetch_factor=2 if self.cfg.workers else None,
             persistent_workers=False,
+            pin_memory=self.device.type == "cuda",
         )
         return iter(loader)
 
@@ -574,7 +627,7 @@ class Trainer:
         self.epoch = int(batch.pop("epoch")[0])
         self.position = int(batch.pop("position")[0])
         self.train_set.epoch = self.epoch
-        return batch
+        return to_device(batch, self.device)
 
     def lr_now(self) -> float:
         return self.cfg.lr * lr_factor(self.cfg, self.step, self.world)
@@ -601,7 +654,7 @@ class Trainer:
         """(B,) bool of a batch's category indices: False for category-free shapes, whose
         arbitrary frame gives the camera network nothing to learn or be scored on (--train both)."""
         free = [i for i, c in enumerate(self.train_set.categories) if c in CATEGORY_FREE]
-        return ~torch.isin(category, torch.tensor(free, dtype=category.dtype))
+        return ~torch.isin(category, torch.tensor(free, dtype=category.dtype, device=category.device))
 
     def train_step(self, batch: dict) -> dict:
         losses = {}
@@ -646,7 +699,7 @@ class Trainer:
             jitter = None
         for start in range(0, len(idx), 16):
             items = [self.val_set.item(int(i), 0) for i in idx[start : start + 16]]
-            b = collate(items)
+            b = to_device(collate(items), self.device)
             weights.append(len(items))
             if self.sdf_net is not None:
                 self.sdf_net.eval()
@@ -658,7 +711,7 @@ class Trainer:
                 if jitter is not None:  # every item through a drawn camera error, the same draws each time
                     rngs = [np.random.default_rng([self.cfg.seed + 1, 0, int(i), 2]) for i in idx[start : start + 16]]
                     draws = [jitter.draw(r) for r in rngs]
-                    K, RT = self.sdf_camera({**b, **collate(draws)})
+                    K, RT = self.sdf_camera({**b, **to_device(collate(draws), self.device)})
                     moved = SDFNet.to_sdf(self.sdf_net(b["image"], K, RT, b["points"], fast=True), self.sdf_cfg.variant)
                     l1_jittered.append((moved - b["sdf"]).abs().mean().item())
             if self.pose_net is not None:
@@ -804,7 +857,7 @@ class Trainer:
                     cfg.max_minutes and self.seconds - start_seconds > cfg.max_minutes * 60
                 )
                 if self.world > 1:  # all ranks stop after the same step (a lone one would hang a collective)
-                    flag = torch.tensor([float(stop)])
+                    flag = torch.tensor([float(stop)], device=self.device)
                     torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
                     stop = bool(flag.item())
                 if stop:

@@ -336,3 +336,30 @@ def test_ddp_two_cpu_processes(tiny_dataset, tmp_path):  # noqa: F811
     assert proc.returncode == 0, proc.stderr[-2000:]
     state = load_checkpoint(tmp_path / "checkpoint.pt")
     assert state["step"] == 2
+
+
+def test_a_device_that_is_not_there_gives_a_clear_error(tiny_dataset, tmp_path):  # noqa: F811
+    with pytest.raises(SystemExit, match="--device gpu: not a device"):
+        Trainer(_args(tiny_dataset, tmp_path, "--device", "gpu"))
+    with pytest.raises(SystemExit, match="--device meta: only cpu and cuda"):
+        Trainer(_args(tiny_dataset, tmp_path, "--device", "meta"))
+    if not torch.cuda.is_available():
+        with pytest.raises(SystemExit, match="--device cuda: .*no CUDA device"):
+            Trainer(_args(tiny_dataset, tmp_path, "--device", "cuda"))
+
+
+def test_checkpoint_state_is_plain_cpu_tensors(tiny_dataset, tmp_path):  # noqa: F811
+    """What a run saves (weights and Adam moments) is detached CPU tensors in the optimiser's own
+    containers, whatever --device trained it, so a checkpoint resumes on another device."""
+    trainer = Trainer(_args(tiny_dataset, tmp_path, "--steps", "1", "--device", "cpu"))
+    trainer.run()
+    state = trainer.state()
+    moments = state["opt_sdf"]["state"]
+    assert moments and all(t.device.type == "cpu" and not t.requires_grad for m in moments.values() for t in m.values())
+    assert isinstance(state["opt_sdf"]["param_groups"], list)
+    assert all(t.device.type == "cpu" for t in state["sdf_state"].values())
+    from models.train import on_cpu
+
+    nested = on_cpu({"a": [torch.ones(2, requires_grad=True), (torch.zeros(1), 3)], "b": "x"})
+    assert isinstance(nested["a"], list) and isinstance(nested["a"][1], tuple) and nested["b"] == "x"
+    assert not nested["a"][0].requires_grad and nested["a"][1][1] == 3

@@ -1,5 +1,5 @@
 """Training speed: samples/s of one optimiser step, plain vs fast (split-weight, projected-map)
-SDF decoder, slim, lite0 and paper presets, and of the camera network in contiguous vs
+SDF decoder (and with --sdf-channels-last the plain one in channels-last layout), slim, lite0 and paper presets, and of the camera network in contiguous vs
 channels-last layout, on this machine's cores.  A preset may name the
 encoder's input size: lite0:224 (the lite0 preset at 224 px; default 137).
 
@@ -25,11 +25,13 @@ from models.networks import PoseNet, SDFNet, camera_loss, sdf_loss  # noqa: E402
 from models.train import TrainConfig, freeze_batch_norm, network_configs  # noqa: E402
 
 
-def step_seconds(net, batch, points, fast, steps):
+def step_seconds(net, batch, points, fast, steps, layout=torch.contiguous_format):
+    """Median seconds of an SDF-network step with images (and the encoder's weights) in ``layout``."""
+    net = net.to(memory_format=layout)
     K, RT = camera.from_r2n2(30, 25, 0, 0.8, object_scale=cv.VIEW_SCALE)
     K = torch.tensor(K, dtype=torch.float32)[None].repeat(batch, 1, 1)
     RT = torch.tensor(RT, dtype=torch.float32)[None].repeat(batch, 1, 1)
-    images = torch.rand(batch, 3, 137, 137)
+    images = torch.rand(batch, 3, 137, 137).contiguous(memory_format=layout)
     pts = torch.rand(batch, points, 3) * 2 - 1
     gt = torch.rand(batch, points) * 0.2 - 0.1
     opt = torch.optim.Adam(net.parameters(), 1e-4)
@@ -71,6 +73,9 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--points", type=int, nargs="+", default=[1024, 2048])
     parser.add_argument("--presets", nargs="+", default=["slim", "lite0", "lite0:224", "paper"])
+    parser.add_argument(
+        "--sdf-channels-last", action="store_true", help="also the plain SDF step in channels-last layout"
+    )
     args = parser.parse_args()
     rows = []
     for preset in args.presets:
@@ -82,6 +87,10 @@ def main() -> None:
             for fast in (False, True):
                 s = step_seconds(net, args.batch, points, fast, args.steps)
                 rows.append([preset, points, "fast" if fast else "plain", s, args.batch / s, args.batch * points / s])
+            if args.sdf_channels_last:
+                s = step_seconds(net, args.batch, points, False, args.steps, torch.channels_last)
+                rows.append([preset, points, "plain, channels-last", s, args.batch / s, args.batch * points / s])
+                net = net.to(memory_format=torch.contiguous_format)
         for layout in (torch.contiguous_format, torch.channels_last):  # models.train: channels-last for lite0
             torch.manual_seed(0)
             s = pose_step_seconds(PoseNet(pose_cfg).to(memory_format=layout), args.batch, layout, args.steps)

@@ -471,11 +471,13 @@ class Trainer:
             for net in (self.sdf_net, self.pose_net):
                 if net is not None and net.config.encoder.pretrained:
                     load_imagenet_weights(net.encoder.backbone)
+        for net in (self.sdf_net, self.pose_net):
+            if net is not None and net.config.encoder.arch == "lite0":
+                # depthwise convolutions on the CPU (batch 16, 137 px, 2 cores, bench/bench_train.py
+                # --sdf-channels-last): a lite0 camera step 0.13 s channels-last against 0.21 s
+                # contiguous, an SDF step (1024 points) 0.45-0.48 s against 0.55-0.58 s
+                net.to(memory_format=torch.channels_last)
         self.ddp_sdf = self._wrap(self.sdf_net)
-        if self.pose_net is not None and self.pose_net.config.encoder.arch == "lite0":
-            # depthwise convolutions on the CPU: a lite0 camera step (batch 16, 137 px, 2 cores)
-            # took 0.53 s in channels-last layout against 0.79 s contiguous (bench/bench_train.py)
-            self.pose_net.to(memory_format=torch.channels_last)
         self.ddp_pose = self._wrap(self.pose_net)
         self.stop_requested = False
         self._batches = None
@@ -644,9 +646,10 @@ class Trainer:
         opt.step()
         return float(norm)
 
-    def pose_input(self, images: torch.Tensor) -> torch.Tensor:
-        """(B, 3, H, W) images in the camera network's memory layout (channels-last for lite0)."""
-        if self.pose_net.config.encoder.arch == "lite0":
+    @staticmethod
+    def encoder_input(net, images: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) images in ``net``'s memory layout (channels-last for a lite0 encoder)."""
+        if net.config.encoder.arch == "lite0":
             return images.contiguous(memory_format=torch.channels_last)
         return images
 
@@ -663,7 +666,8 @@ class Trainer:
             if self.frozen_bn(self.sdf_net):
                 freeze_batch_norm(self.sdf_net.encoder)
             K, RT = self.sdf_camera(batch)
-            pred = self.ddp_sdf(batch["image"], K, RT, batch["points"], fast=self.cfg.fast)
+            image = self.encoder_input(self.sdf_net, batch["image"])
+            pred = self.ddp_sdf(image, K, RT, batch["points"], fast=self.cfg.fast)
             loss = sdf_loss(pred, batch["sdf"], self.sdf_cfg.variant)
             losses["sdf_grad_norm"] = self._update(self.sdf_net, self.opt_sdf, loss)
             losses["sdf_loss"] = loss.item()
@@ -674,7 +678,7 @@ class Trainer:
             keep = self.has_frame(batch["category"])
             if keep.any():
                 b = {k: batch[k][keep] for k in ("image", "K", "RT", "surface_points", "symmetry")}
-                out = self.ddp_pose(self.pose_input(b["image"]))
+                out = self.ddp_pose(self.encoder_input(self.pose_net, b["image"]))
                 symmetry = b["symmetry"] if self.cfg.camera_symmetry else None
                 if self.cfg.framing:
                     loss = camera_loss_reframed(out["RT"], self.pose_K, b["RT"], b["K"], b["surface_points"], symmetry)
@@ -700,10 +704,11 @@ class Trainer:
         for start in range(0, len(idx), 16):
             items = [self.val_set.item(int(i), 0) for i in idx[start : start + 16]]
             b = to_device(collate(items), self.device)
+            image = b["image"] if self.sdf_net is None else self.encoder_input(self.sdf_net, b["image"])
             weights.append(len(items))
             if self.sdf_net is not None:
                 self.sdf_net.eval()
-                out = self.sdf_net(b["image"], b["K"], b["RT"], b["points"], fast=True)
+                out = self.sdf_net(image, b["K"], b["RT"], b["points"], fast=True)
                 field_pred = SDFNet.to_sdf(out, self.sdf_cfg.variant)
                 if self.sdf_cfg.variant != "binary":
                     l1.append((field_pred - b["sdf"]).abs().mean().item())
@@ -712,11 +717,11 @@ class Trainer:
                     rngs = [np.random.default_rng([self.cfg.seed + 1, 0, int(i), 2]) for i in idx[start : start + 16]]
                     draws = [jitter.draw(r) for r in rngs]
                     K, RT = self.sdf_camera({**b, **to_device(collate(draws), self.device)})
-                    moved = SDFNet.to_sdf(self.sdf_net(b["image"], K, RT, b["points"], fast=True), self.sdf_cfg.variant)
+                    moved = SDFNet.to_sdf(self.sdf_net(image, K, RT, b["points"], fast=True), self.sdf_cfg.variant)
                     l1_jittered.append((moved - b["sdf"]).abs().mean().item())
             if self.pose_net is not None:
                 self.pose_net.eval()
-                RT = self.pose_net(self.pose_input(b["image"]))["RT"]
+                RT = self.pose_net(self.encoder_input(self.pose_net, b["image"]))["RT"]
                 K_pred = self.pose_K if self.cfg.framing else None  # framing: d_2D in the crop's pixels
                 e2 = camera_errors(RT, b["RT"], b["K"], b["surface_points"], K_pred=K_pred)[1]
                 # d_3D (it uses no K) against the crop's rigid camera when framed

@@ -21,6 +21,7 @@ from models.train import (
     collate,
     load_checkpoint,
     lr_factor,
+    on_cpu,
     parse_args,
     validation_indices,
 )
@@ -358,8 +359,6 @@ def test_checkpoint_state_is_plain_cpu_tensors(tiny_dataset, tmp_path):  # noqa:
     assert moments and all(t.device.type == "cpu" and not t.requires_grad for m in moments.values() for t in m.values())
     assert isinstance(state["opt_sdf"]["param_groups"], list)
     assert all(t.device.type == "cpu" for t in state["sdf_state"].values())
-    from models.train import on_cpu
-
     nested = on_cpu({"a": [torch.ones(2, requires_grad=True), (torch.zeros(1), 3)], "b": "x"})
     assert isinstance(nested["a"], list) and isinstance(nested["a"][1], tuple) and nested["b"] == "x"
     assert not nested["a"][0].requires_grad and nested["a"][1][1] == 3

@@ -1,7 +1,8 @@
 """Training speed: samples/s of one optimiser step, plain vs fast (split-weight, projected-map)
-SDF decoder (and with --sdf-channels-last the plain one in channels-last layout), slim, lite0 and paper presets, and of the camera network in contiguous vs
-channels-last layout, on this machine's cores.  A preset may name the
-encoder's input size: lite0:224 (the lite0 preset at 224 px; default 137).
+SDF decoder (with --sdf-channels-last also the plain one in channels-last layout), slim, lite0
+and paper presets, and of the camera network in contiguous vs channels-last layout, on this
+machine's cores.  A preset may name the encoder's input size: lite0:224 (the lite0 preset at
+224 px; default 137).
 
     python bench/bench_train.py [--steps 4] [--points 1024 2048] [--presets slim lite0 lite0:224 paper]
 """

@@ -6,7 +6,7 @@
 #   STEPS=2000 scripts/ablation_sdf.sh lite0 lite0-objects slim lite0-224
 # Variants: lite0 (every training shape: 13 categories + category-free), lite0-objects (the 13
 # categories only), slim (quarter-width VGG-16 from scratch, every shape), lite0-224 (224-px input).
-# Resumable: a variant's training continues from runs/abl_sdf_VARIANT, a finished evaluation is kept.
+# Resumable: a stopped variant continues from runs/abl_sdf_VARIANT to STEPS; a finished evaluation is kept.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . .venv/bin/activate
@@ -24,7 +24,7 @@ for variant in "$@"; do
   run=runs/abl_sdf_$variant
   python -m models.train --data data/v2 --out "$run" --train sdf "${extra[@]}" --augment --framing \
     --uniform-share 0.75 --lr 2e-4 --warmup-steps 200 --total-steps "$steps" --steps "$steps" \
-    --val-every 500 --val-items 192 --val-views 4 --threads 2 --workers 1 --max-minutes 60
+    --val-every 500 --val-items 192 --val-views 4 --threads 2 --workers 1
   [ -f "$run/eval/DONE" ] && continue
   scripts/evaluate_candidate.sh "$run" "$run/eval" "$pose"
   touch "$run/eval/DONE"

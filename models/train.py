@@ -378,6 +378,13 @@ def load_checkpoint(path: Path) -> dict:
         ) from None
 
 
+def save_checkpoint(state: dict, path: Path) -> None:
+    """Write a checkpoint atomically (a temporary beside it, then a rename): never half a file."""
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
 def build_models(state: dict) -> tuple[SDFNet | None, PoseNet | None]:
     """Networks from a checkpoint's stored configs and weights (eval mode)."""
     sdf_net = pose_net = None
@@ -591,9 +598,7 @@ class Trainer:
         }
 
     def _save(self, state: dict, path: Path) -> None:
-        tmp = path.with_suffix(".tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, path)
+        save_checkpoint(state, path)
 
     def checkpoint(self) -> None:
         if self.rank == 0:

@@ -13,16 +13,21 @@ share a basin; the result is exported and scored like any checkpoint.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from models.train import load_checkpoint, save_checkpoint  # noqa: E402
 
 
 def interpolate(start: dict, tuned: dict, alpha: float) -> dict:
     """State dict ``(1 - alpha) * start + alpha * tuned`` (floating tensors; others from tuned)."""
     if start.keys() != tuned.keys():
-        missing = sorted(set(start) ^ set(tuned))[:3]
-        raise SystemExit(f"the two networks differ in their tensors (e.g. {', '.join(missing)})")
+        unshared = sorted(set(start) ^ set(tuned))[:3]
+        raise SystemExit(f"the two networks differ in their tensors (e.g. {', '.join(unshared)})")
     out = {}
     for name, t in tuned.items():
         s = start[name]
@@ -43,8 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     if not 0.0 <= args.alpha <= 1.0:
         raise SystemExit(f"--alpha must be within 0..1, got {args.alpha}")
     key = f"{args.net}_state"
-    start = torch.load(args.start, map_location="cpu", weights_only=True)
-    tuned = torch.load(args.tuned, map_location="cpu", weights_only=True)
+    start, tuned = load_checkpoint(args.start), load_checkpoint(args.tuned)
     for path, ckpt in ((args.start, start), (args.tuned, tuned)):
         if ckpt.get(key) is None:
             raise SystemExit(f"{path} holds no {args.net} network")
@@ -53,9 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     out["opt_sdf" if args.net == "sdf" else "opt_pose"] = None
     out["interpolation"] = {"start": str(args.start), "tuned": str(args.tuned), "alpha": args.alpha, "net": args.net}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp")
-    torch.save(out, tmp)
-    tmp.replace(args.out)
+    save_checkpoint(out, args.out)
     print(f"{args.out}: {args.net} network = {1 - args.alpha:g} x {args.start} + {args.alpha:g} x {args.tuned}")
 
 

@@ -11,11 +11,11 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "interpolate_weights.py"
 
 
-def _checkpoint(path: Path, seed: int, step: int, **extra) -> dict:
+def _checkpoint(path: Path, seed: int, step: int) -> dict:
     torch.manual_seed(seed)
     net = torch.nn.Sequential(torch.nn.Conv2d(3, 4, 3), torch.nn.BatchNorm2d(4), torch.nn.Linear(4, 2))
     net[1].num_batches_tracked += step  # an integer tensor, which is not interpolated
-    ckpt = {"sdf_state": net.state_dict(), "pose_state": None, "opt_sdf": {"state": {}}, "step": step, **extra}
+    ckpt = {"sdf_state": net.state_dict(), "pose_state": None, "opt_sdf": {"state": {}}, "step": step}
     torch.save(ckpt, path)
     return ckpt
 

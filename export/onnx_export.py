@@ -35,7 +35,7 @@ from disn_cli import conventions as cv
 from disn_cli.runtime import MODEL_FILES, POINT_FILES
 from export.analytic import conventions_metadata, write_manifest
 from models.networks import PoseNet, SDFNet
-from models.train import build_models, config_hash, load_checkpoint
+from models.train import build_models, config_hash, load_checkpoint, save_checkpoint
 
 OPSET = 17
 N_MAPS = 5
@@ -547,9 +547,7 @@ def weights_only_checkpoint(checkpoint: Path, out: Path, pose_checkpoint: Path |
     Returns the state written."""
     state = {**combined_state(checkpoint, pose_checkpoint), "opt_sdf": None, "opt_pose": None}
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(out)
+    save_checkpoint(state, out)
     return state
 
 

@@ -16,6 +16,7 @@ times ``VIEW_SCALE`` (0.5), so object-frame points are ``model.xyz / VIEW_SCALE`
 
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
 import time
@@ -75,7 +76,20 @@ def import_real_meshes(meshes_dir: Path, out: Path, views: int = 3, size_px: int
                         if not (folder / extra.name).exists():
                             (folder / extra.name).symlink_to(extra)
             import_meshes(folder.parent, out, None, views, size_px, "easy", up, seed, 1, False)
+    check_view_count(out, views)
     return out
+
+
+def check_view_count(out: Path, views: int) -> None:
+    """Raise ValueError unless every real mesh in ``out`` has ``views`` views: a folder imported
+    earlier with another count keeps its shapes (the import resumes), and scoring it would be
+    another draw than the one asked for."""
+    counts = {len(json.loads(f.read_text())["views"]) for f in Path(out).glob("real/*/views.json")}
+    if counts != {views}:
+        raise ValueError(
+            f"{out}: holds real meshes rendered with {sorted(counts)} views, not {views}: "
+            "give another --real-data folder"
+        )
 
 
 def read_metadata(path: Path) -> list[list[float]]:

@@ -112,7 +112,7 @@ def run_calibration(args) -> dict:
 
 
 def run_real(args) -> dict:
-    import_real_meshes(args.shared / "meshes", args.real_data)
+    import_real_meshes(args.shared / "meshes", args.real_data, views=args.real_views)
     ns = _eval_args(args, data=args.real_data, split=["all"], shapes=0, shape_ids=None, by_shape=True, yaw_align=True)
     return evaluate.run(ns)
 
@@ -237,6 +237,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--calibration-views", default="1")
     parser.add_argument("--shared", type=Path, default=SHARED, help="the third-party data folder")
     parser.add_argument("--real-data", type=Path, default=Path("data/real_meshes"), help="where the real meshes go")
+    parser.add_argument(
+        "--real-views",
+        type=int,
+        default=3,
+        help="views rendered per real mesh (one --real-data folder per count; --views draws from them)",
+    )
     parser.add_argument("--car-views", type=int, default=0, help="only the first N car views (0: all 24)")
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--no-emd", action="store_true", help="skip the paper's exact EMD (the slowest metric)")

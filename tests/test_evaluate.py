@@ -233,3 +233,20 @@ def test_evaluate_min_part_ratio_keeps_one_part(tiny_set, tmp_path):
     assert scored and all(s["parts"] == 1 for s in scored)
     assert result["independent"]["all"]["mean"]["gt"]["parts_median"] == 1.0
     assert evaluate.main(argv[:-2] + ["--min-part-ratio", "1.5", "--out", str(tmp_path / "bad")]) != 0
+
+
+def test_real_meshes_folder_of_another_view_count_is_refused(tmp_path):
+    """An import resumes on the shapes present, so a --real-data folder rendered with 3 views
+    must not be scored as a 12-view draw: the check names both counts."""
+    from models.evaluate_real import check_view_count
+
+    for name, count in (("cube_1", 3), ("sofa_2", 3)):
+        shape = tmp_path / "real" / name
+        shape.mkdir(parents=True)
+        (shape / "views.json").write_text(json.dumps({"views": [{} for _ in range(count)]}))
+    check_view_count(tmp_path, 3)
+    with pytest.raises(ValueError, match=r"rendered with \[3\] views, not 12"):
+        check_view_count(tmp_path, 12)
+    with pytest.raises(ValueError, match=r"\[\] views"):
+        check_view_count(tmp_path / "empty", 3)
+    assert evaluate_suite.build_parser().parse_args(["--out", "x"]).real_views == 3

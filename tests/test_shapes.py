@@ -7,9 +7,10 @@ import pytest
 
 from disn_cli import conventions as cv
 from models import data
-from models.shapes import CATEGORIES, SYNSET_IDS, make_shape, shape_rng
+from models.shapes import CATEGORIES, SYNSET_IDS, cabinet, chair, make_shape, shape_rng
+from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
-from models.shapes.registry import FIRST_EXTENDED_SEED
+from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED
 
 SEEDS = (0, 1, 2, 3)
 #: More seeds for the cheap orientation rules, so that most variants of a family are hit.
@@ -225,3 +226,44 @@ def test_seeds_below_the_extension_keep_their_shapes(category):
         a, b = make_shape(category, seed), make_shape(category, seed, extended=False)
         assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
     assert make_shape("car", FIRST_EXTENDED_SEED).metadata["variant"]  # no extension: the own generator
+
+
+#: The second extension's sub-types (seeds >= SECOND_EXTENDED_SEED), by variant prefix.
+SECOND_SUBTYPES = {"cabinet": ("hutch/",), "chair": ("shell/", "rocking/", "stool/block")}
+#: Sub-types whose tallest part (a chair's back, a hutch's upper cabinet) stands at the rear.
+HIGH_AT_THE_REAR = ("shell/", "rocking/", "hutch/")
+
+
+@pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
+def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(category):
+    found: dict[str, list] = {mark: [] for mark in SECOND_SUBTYPES[category]}
+    for seed in range(SECOND_EXTENDED_SEED, SECOND_EXTENDED_SEED + 200):
+        m = shape(category, seed)
+        for mark, got in found.items():
+            if m.metadata["variant"].startswith(mark) and len(got) < 3:
+                got.append(m)
+        if all(len(got) == 3 for got in found.values()):
+            break
+    assert all(len(got) == 3 for got in found.values()), {k: len(v) for k, v in found.items()}
+    for m in (m for got in found.values() for m in got):
+        assert m.is_watertight and m.is_volume and m.body_count == 1
+        assert abs(np.linalg.norm(m.vertices, axis=1).max() - 1.0) < 1e-6
+        assert not data.is_heldout_family(category, m.metadata["variant"])
+        v = np.asarray(m.vertices)
+        ext = np.ptp(v, axis=0)
+        floor = v[v[:, 1] < v[:, 1].min() + 0.02]
+        assert (np.ptp(floor[:, [0, 2]], axis=0) > 0.25 * ext[[0, 2]]).all()
+        if m.metadata["variant"].startswith(HIGH_AT_THE_REAR):  # the front faces +X
+            high = v[v[:, 1] > v[:, 1].max() - 0.1 * ext[1]]
+            assert high[:, 0].mean() < v[:, 0].mean()
+
+
+@pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
+def test_seeds_below_the_second_extension_keep_their_shapes(category):
+    first_tier = {"cabinet": cabinet.build, "chair": chair.build_extended}[category]
+    for seed in (FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED - 1):
+        assembly = Assembly()
+        variant = first_tier(shape_rng(category, seed), assembly)
+        a, b = make_shape(category, seed), assembly.build()
+        assert a.metadata["variant"] == variant
+        assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)

@@ -177,3 +177,60 @@ def build(rng, assembly: Assembly) -> str:
         return f"shelves/{base}"
     _front_details(rng, assembly, Hc, fronts, groove_rect, hcol, hkind, style, xf, yb)
     return f"{style}/{base}"
+
+
+def _hutch(rng, assembly: Assembly) -> str:
+    """A hutch (dresser): a lower cabinet of doors, drawers or both under an overhanging top, and
+    a shallower, narrower-or-equal upper cabinet of doors or glass doors set at the back of that
+    top, on a plinth, legs or none."""
+    W, D = uniform(rng, 0.8, 1.5), uniform(rng, 0.4, 0.6)
+    H_low, H_up = uniform(rng, 0.7, 1.0), uniform(rng, 0.6, 1.2)
+    D_up, W_up = D * uniform(rng, 0.45, 0.65), W * uniform(rng, 0.85, 1.0)
+    base = pick(rng, ["legs", "plinth", "none"], [0.3, 0.45, 0.25])
+    body_col = wood_rgb(rng) if rng.random() < 0.7 else plastic_rgb(rng)
+    groove = shaded(body_col, 0.5)
+    hcol = metal_rgb(rng, [0, 1, 2, 4])
+    hkind = pick(rng, ["knob", "bar", "pull"])
+    yb = {"legs": uniform(rng, 0.06, 0.15), "plinth": uniform(rng, 0.05, 0.1), "none": 0.0}[base]
+    tt, over = uniform(rng, 0.025, 0.045), uniform(rng, 0.015, 0.04)
+    Hc = H_low - yb - tt
+    assembly.add(box((0, yb + Hc / 2, 0), (D, Hc, W)), body_col)
+    y_top = yb + Hc + tt
+    assembly.add(box((over / 2, y_top - tt / 2 - 0.003, 0), (D + over, tt + 0.006, W + 2 * over)), body_col)
+    x_up = -D / 2 + D_up / 2
+    assembly.add(box((x_up, y_top + H_up / 2 - 0.005, 0), (D_up, H_up + 0.01, W_up)), body_col)
+    assembly.add(box((x_up + over / 2, y_top + H_up + tt / 2, 0), (D_up + over, tt, W_up + 2 * over)), body_col)
+    if base == "legs":
+        lt = uniform(rng, 0.03, 0.06)
+        for sx in (-1, 1):
+            for sz in (-1, 1):
+                p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
+                assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), body_col)
+    elif base == "plinth":
+        assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
+    g, m = uniform(rng, 0.012, 0.02), uniform(rng, 0.015, 0.035)
+
+    def section(xf, y0, y1, width, style):
+        def groove_rect(a0, a1, z0, z1):
+            outer = CrossSection.square((z1 - z0 + g, a1 - a0 + g), True).translate(((z0 + z1) / 2, (a0 + a1) / 2))
+            inner = CrossSection.square((z1 - z0 - g, a1 - a0 - g), True).translate(((z0 + z1) / 2, (a0 + a1) / 2))
+            assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
+
+        fronts: list[tuple[float, float, float, float, str]] = []
+        _layout_fronts(rng, width, fronts, style, y1 - m, y0 + m, width / 2 - m, -width / 2 + m)
+        _front_details(rng, assembly, y1 - y0, fronts, groove_rect, hcol, hkind, style, xf, y0)
+
+    lower = pick(rng, ["doors", "drawers", "mixed"], [0.4, 0.2, 0.4])
+    upper = pick(rng, ["doors", "glass"], [0.4, 0.6])
+    section(D / 2, yb, yb + Hc, W, lower)
+    section(-D / 2 + D_up, y_top, y_top + H_up, W_up, upper)
+    return f"hutch/{upper}/{lower}"
+
+
+def build_extended_2(rng, assembly: Assembly) -> str:
+    """Seeds from SECOND_EXTENDED_SEED on: a hutch now and then (25 %), else :func:`build`. Open
+    shelves stay out of the hutch: they are the cabinets' held-out family."""
+    assembly.largest_body_only = True
+    if rng.random() < 0.25:
+        return _hutch(rng, assembly)
+    return build(rng, assembly)

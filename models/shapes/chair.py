@@ -359,3 +359,140 @@ def build_extended(rng, assembly: Assembly) -> str:
     if rng.random() < 0.35:
         return pick(rng, [_wire_chair, _stool])(rng, assembly)
     return build(rng, assembly)
+
+
+def _shell_profile(D: float, H: float, hb: float, tilt_deg: float, rb: float, th: float) -> np.ndarray:
+    """Side view (x forward, y up) of a moulded seat-and-back shell: a polygon ((n, 2) points)
+    of thickness th around a centre line that runs from a curled front lip over the seat at
+    height H, bends up with radius rb at the rear and rises hb, leaning back by tilt_deg."""
+    xb = -D / 2 + rb
+    line = [(D / 2 + 0.02, H - 0.045), (D / 2 - 0.02, H - 0.005)]
+    line += [(x, H) for x in np.linspace(D / 2 - 0.07, xb, 6)]
+    t = np.radians(tilt_deg)
+    theta = np.linspace(-np.pi / 2, -np.pi + t, 9)[1:]
+    line += [(xb + rb * np.cos(a), H + rb + rb * np.sin(a)) for a in theta]
+    top = np.array(line[-1]) + hb * np.array([-np.sin(t), np.cos(t)])
+    line.append(tuple(top))
+    pts = np.asarray(line, dtype=np.float64)
+    tangent = np.gradient(pts, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    return np.concatenate([pts + normal * th / 2, (pts - normal * th / 2)[::-1]])
+
+
+def _shell_chair(rng, assembly: Assembly) -> str:
+    """A moulded shell chair: one thin (0.02-0.035) curved seat-and-back plate, its back narrowed
+    towards the top, on four thin splayed rods, an Eiffel rod base or a sled of bent tubes."""
+    W, D, H = uniform(rng, 0.8, 1.0), uniform(rng, 0.75, 0.95), uniform(rng, 0.8, 0.95)
+    th = uniform(rng, 0.02, 0.035)
+    hb, tilt, rb = uniform(rng, 0.5, 0.85), uniform(rng, 5.0, 20.0), uniform(rng, 0.1, 0.25)
+    shell_col = plastic_rgb(rng) if rng.random() < 0.7 else wood_rgb(rng)
+    side = extrude(_shell_profile(D, H, hb, tilt, rb, th), "xy", -W / 2, W / 2)
+    top_w = W * uniform(rng, 0.6, 0.95)
+    plan = np.array([(-W / 2, -1.0), (W / 2, -1.0), (W / 2, H), (top_w / 2, H + rb + hb), (-top_w / 2, H + rb + hb)])
+    plan = np.concatenate([plan, [(-W / 2, H)]])
+    assembly.add(side ^ extrude(plan, "zy", -2.0, 2.0), shell_col)
+    leg_col = metal_rgb(rng) if rng.random() < 0.6 else wood_rgb(rng)
+    base = pick(rng, ["rods", "eiffel", "sled"], [0.45, 0.3, 0.25])
+    ys = H - th / 2
+    if base == "sled":
+        _sled_base(rng, assembly, D, W, leg_col, ys)
+        return "shell/sled"
+    bracket_y = ys - 0.012
+    assembly.add(box((0.0, bracket_y, 0.0), (D * 0.55, 0.03, W * 0.55)), DARK if base == "eiffel" else leg_col)
+    r = uniform(rng, 0.01, 0.02)
+    splay = uniform(rng, 0.05, 0.15)
+    tops = [vec((sx * D * 0.25, bracket_y, sz * W * 0.25)) for sx in (-1, 1) for sz in (-1, 1)]
+    feet = [vec((p[0] * (1.6 + splay * 4), 0.0, p[2] * (1.6 + splay * 4))) for p in tops]
+    for a, b in zip(feet, tops, strict=True):
+        assembly.add(cyl(a, b, r, seg=10), leg_col)
+    if base == "eiffel":  # crossed rods between neighbouring legs, joined at a ring height
+        f = uniform(rng, 0.3, 0.5)
+        mids = [a * (1 - f) + b * f for a, b in zip(feet, tops, strict=True)]
+        for i, j in ((0, 1), (2, 3), (0, 2), (1, 3)):
+            assembly.add(cyl(feet[i] * 0.98 + tops[i] * 0.02, tops[j], r * 0.7, seg=8), leg_col)
+            assembly.add(cyl(mids[i], mids[j], r * 0.7, seg=8), leg_col)
+    return f"shell/{base}"
+
+
+def _rocking_chair(rng, assembly: Assembly) -> str:
+    """A rocking chair: a seat on four round legs that stand on two curved runners (rockers)
+    longer than the seat, a tall tilted back (spindles, slats, frame or solid), often arm rests."""
+    W, D, H = uniform(rng, 0.8, 1.0), uniform(rng, 0.8, 1.0), uniform(rng, 0.75, 0.95)
+    t = uniform(rng, 0.04, 0.08)
+    wood = wood_rgb(rng)
+    leg_col = wood if rng.random() < 0.8 else metal_rgb(rng)
+    upholstered = rng.random() < 0.35
+    seat_col = fabric_rgb(rng) if upholstered else wood
+    if upholstered:
+        assembly.add(softbox((0, H - t / 2, 0), (D, t, W), min(t / 2 - 0.004, 0.04)), seat_col)
+    else:
+        assembly.add(rbox((0, H - t / 2, 0), (D, t, W), uniform(rng, 0.0, 0.1)), seat_col)
+    L = D * uniform(rng, 1.35, 1.8)  # runner length along x
+    R = uniform(rng, 1.4, 3.0)  # runner radius: the rocking curve
+    rh, rw = uniform(rng, 0.035, 0.06), uniform(rng, 0.025, 0.045)
+    lt = uniform(rng, 0.035, 0.055)
+    xl, zl = D / 2 - lt / 2 - 0.02, W / 2 - lt / 2 - 0.02
+    x = np.linspace(-L / 2, L / 2, 25)
+    x_mid = uniform(rng, -0.1, 0.05)  # the lowest point: the chair leans a little back at rest
+    lower = R - np.sqrt(R**2 - (x - x_mid) ** 2)
+    band = np.concatenate([np.stack([x, lower], 1), np.stack([x, lower + rh], 1)[::-1]])
+    for sz in (-1, 1):
+        assembly.add(extrude(band, "xy", sz * zl - rw / 2, sz * zl + rw / 2), leg_col)
+    for sx in (-1, 1):
+        foot_y = R - np.sqrt(R**2 - (sx * xl - x_mid) ** 2) + rh * 0.5
+        for sz in (-1, 1):
+            assembly.add(cyl((sx * xl, foot_y, sz * zl), (sx * xl, H - t + 0.005, sz * zl), lt / 2, seg=12), leg_col)
+    if rng.random() < 0.6:  # side stretchers between front and back legs
+        ys = H * uniform(rng, 0.3, 0.5)
+        for sz in (-1, 1):
+            assembly.add(cyl((-xl, ys, sz * zl), (xl, ys, sz * zl), 0.014, seg=8), leg_col)
+    kind = pick(rng, ["spindle", "slats_v", "slats_h", "frame", "solid"], [0.3, 0.25, 0.15, 0.15, 0.15])
+    Wb, hb = W * uniform(rng, 0.85, 1.0), uniform(rng, 0.8, 1.25)
+    bt = uniform(rng, 0.03, 0.05)
+    tilt = uniform(rng, 8.0, 22.0)
+    col_panel = seat_col if kind in ("solid", "frame") else wood
+    x0 = -D / 2 + bt / 2 + 0.01
+    _chair_back(rng, assembly, kind, Wb, hb, bt, leg_col, col_panel, x0, H - 0.005, tilt)
+    if rng.random() < 0.6:
+        _arm_rests(rng, assembly, D, H, W, leg_col, seat_col, t, tilt, upholstered, x0)
+    return f"rocking/{kind}"
+
+
+def _block_stool(rng, assembly: Assembly) -> str:
+    """A backless stool of straight square or round legs (slightly splayed or not) under a
+    square or oblong seat, joined by stretchers on one or two levels: a bar, kitchen or low stool."""
+    W = uniform(rng, 0.35, 0.6)
+    D = W * uniform(rng, 0.8, 1.25)
+    H = uniform(rng, 0.45, 0.85) if rng.random() < 0.6 else uniform(rng, 0.85, 1.2)
+    t = uniform(rng, 0.03, 0.07)
+    col = wood_rgb(rng) if rng.random() < 0.7 else metal_rgb(rng)
+    seat_col = col if rng.random() < 0.6 else (fabric_rgb(rng) if rng.random() < 0.5 else plastic_rgb(rng))
+    over = uniform(rng, 0.0, 0.05)
+    assembly.add(rbox((0, H - t / 2, 0), (D + 2 * over, t, W + 2 * over), uniform(rng, 0.0, 0.04)), seat_col)
+    lt = uniform(rng, 0.03, 0.055)
+    splay = uniform(rng, 0.02, 0.08) if rng.random() < 0.5 else 0.0
+    xl, zl = D / 2 - lt / 2, W / 2 - lt / 2
+    tops = [(sx * xl, H - t + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+    bots = splayed_legs(rng, assembly, tops, 0.0, lt, col, rng.random() < 0.4, 1.0, splay)
+    fb = {(int(np.sign(p[0])), int(np.sign(p[2]))): (vec(b), vec(p)) for b, p in zip(bots, tops, strict=True)}
+    levels = [uniform(rng, 0.15, 0.35)] + ([uniform(rng, 0.55, 0.75)] if rng.random() < 0.5 else [])
+    sw = uniform(rng, 0.02, 0.035)
+    for k, f in enumerate(levels):  # stretchers all round, staggered in height on two sides
+        at = {key: b * (1 - f) + p * f for key, (b, p) in fb.items()}
+        dy = np.array([0.0, 0.04 if k == 0 else 0.0, 0.0])
+        for a, b in (((-1, -1), (1, -1)), ((-1, 1), (1, 1))):
+            assembly.add(bar(at[a], at[b], sw, sw), col)
+        for a, b in (((1, -1), (1, 1)), ((-1, -1), (-1, 1))):
+            assembly.add(bar(at[a] + dy, at[b] + dy, sw, sw), col)
+    return "stool/block"
+
+
+def build_extended_2(rng, assembly: Assembly) -> str:
+    """Seeds from SECOND_EXTENDED_SEED on: a shell chair, a rocking chair or a backless block
+    stool now and then (36 %), else :func:`build_extended` (whose wire chairs, stools and classic
+    chairs stay in the mix)."""
+    assembly.largest_body_only = True
+    if rng.random() < 0.36:
+        return pick(rng, [_shell_chair, _rocking_chair, _block_stool])(rng, assembly)
+    return build_extended(rng, assembly)

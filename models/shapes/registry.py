@@ -84,20 +84,25 @@ def shape_rng(category: str, seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(entropy))
 
 
-def make_shape(category: str, seed: int, extended: bool | None = None) -> trimesh.Trimesh:
+def make_shape(category: str, seed: int, extended: bool = True) -> trimesh.Trimesh:
     """One random watertight, coloured, normalised object of `category`, fixed by `seed`.
 
     The mesh is in the aligned frame (+Y up, front towards +X), normalised with
     :func:`disn_cli.conventions.normalize_vertices`, with uint8 RGBA ``visual.face_colors``;
     ``metadata`` holds category, synset id, seed and the family variant that was drawn.
-    ``extended``: draw from the category's extended generator (new sub-types), if it has one;
-    None: for seeds >= ``FIRST_EXTENDED_SEED``.
+    ``extended``: False draws from the category's own generator whatever the seed; True from
+    the extension (new sub-types) of the seed's tier, if the category has one: the
+    ``EXTENDED_GENERATORS`` for seeds >= ``FIRST_EXTENDED_SEED``, the ``SECOND_EXTENDED_GENERATORS``
+    for seeds >= ``SECOND_EXTENDED_SEED``.
     """
     gen: Callable[[np.random.Generator, Assembly], str] | None = GENERATORS.get(category)
     if gen is None:
         raise ValueError(f"unknown category {category!r}; expected one of {CATEGORIES}")
-    if seed >= FIRST_EXTENDED_SEED if extended is None else extended:
-        gen = EXTENDED_GENERATORS.get(category, gen)
+    if extended:
+        if seed >= SECOND_EXTENDED_SEED and category in SECOND_EXTENDED_GENERATORS:
+            gen = SECOND_EXTENDED_GENERATORS[category]
+        elif seed >= FIRST_EXTENDED_SEED:
+            gen = EXTENDED_GENERATORS.get(category, gen)
     assembly = Assembly()
     variant = gen(shape_rng(category, seed), assembly)
     mesh = assembly.build()
@@ -123,4 +128,15 @@ EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] =
     "chair": chair.build_extended,
     "lamp": lamp.build_extended,
     "table": table.build_extended,
+}
+
+#: Seeds from which the second extension is used (seeds below it keep their shapes: data sets of
+#: category seeds 0-299, data/v2, stay valid).
+SECOND_EXTENDED_SEED = 300
+
+#: Generators that add a second set of sub-types (drawn now and then, else the category's first
+#: extension), for seeds >= SECOND_EXTENDED_SEED.
+SECOND_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "cabinet": cabinet.build_extended_2,
+    "chair": chair.build_extended_2,
 }

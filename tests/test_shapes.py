@@ -229,9 +229,9 @@ def test_seeds_below_the_extension_keep_their_shapes(category):
 
 
 #: The second extension's sub-types (seeds >= SECOND_EXTENDED_SEED), by variant prefix.
-SECOND_SUBTYPES = {"cabinet": ("hutch/",), "chair": ("shell/", "rocking/", "stool/block")}
+SECOND_SUBTYPES = {"cabinet": ("hutch/",), "chair": ("shell/", "rocking/", "stool/block", "club/", "wing/")}
 #: Sub-types whose tallest part (a chair's back, a hutch's upper cabinet) stands at the rear.
-HIGH_AT_THE_REAR = ("shell/", "rocking/", "hutch/")
+HIGH_AT_THE_REAR = ("shell/", "rocking/", "club/", "wing/", "hutch/")
 
 
 @pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))

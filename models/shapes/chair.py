@@ -488,11 +488,52 @@ def _block_stool(rng, assembly: Assembly) -> str:
     return "stool/block"
 
 
+def _club_armchair(rng, assembly: Assembly) -> str:
+    """An upholstered armchair: a deep base, a seat cushion, thick arms that reach the base and
+    a back, all soft boxes; on short legs or a skirt to the floor; a wing chair's back is taller,
+    with side wings at its top."""
+    W, D = uniform(rng, 0.8, 1.1), uniform(rng, 0.8, 1.0)
+    fab = fabric_rgb(rng)
+    cush = shaded(fab, uniform(rng, 0.88, 1.08))
+    wing = rng.random() < 0.35
+    legs = rng.random() < 0.7
+    y0 = uniform(rng, 0.06, 0.16) if legs else 0.0
+    bh, ch = uniform(rng, 0.15, 0.28), uniform(rng, 0.08, 0.15)
+    aw, ha = uniform(rng, 0.1, 0.22), uniform(rng, 0.55, 0.7)
+    hb = uniform(rng, 1.0, 1.25) if wing else uniform(rng, 0.75, 0.95)
+    bt, rr = uniform(rng, 0.12, 0.22), uniform(rng, 0.02, 0.05)
+    assembly.add(softbox((0, y0 + bh / 2, 0), (D, bh, W), rr), fab)
+    if legs:
+        leg_col = wood_rgb(rng) if rng.random() < 0.7 else metal_rgb(rng)
+        lt = uniform(rng, 0.03, 0.05)
+        splay = uniform(rng, 0.0, 0.04)
+        tops = [(sx * (D / 2 - 0.07), y0 + 0.01, sz * (W / 2 - 0.07)) for sx in (-1, 1) for sz in (-1, 1)]
+        splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, rng.random() < 0.6, uniform(rng, 0.6, 1.0), splay)
+    else:
+        assembly.add(box((0, 0.02, 0), (D - 0.04, 0.05, W - 0.04)), DARK)
+    assembly.add(softbox((-D / 2 + bt / 2, (y0 + hb) / 2, 0), (bt, hb - y0, W), rr * 2), fab)
+    for sz in (-1, 1):
+        z = sz * (W / 2 - aw / 2)
+        assembly.add(softbox((0.02, (y0 + ha) / 2, z), (D + 0.04, ha - y0, aw), min(rr * 2, aw / 3)), fab)
+        if wing:
+            wd, wh = uniform(rng, 0.2, 0.35), uniform(rng, 0.3, 0.45)
+            c = (-D / 2 + bt + wd / 2 - 0.03, hb - wh / 2 - 0.02, sz * (W / 2 - 0.04))
+            assembly.add(softbox(c, (wd, wh, 0.08), 0.035), fab)
+    seat_d, seat_w = D - bt + 0.02, W - 2 * aw + 0.02
+    yc = y0 + bh + ch / 2 - 0.01
+    assembly.add(softbox((D / 2 - seat_d / 2, yc, 0), (seat_d, ch, seat_w), min(ch / 2 - 0.005, 0.05)), cush)
+    if rng.random() < 0.6:  # a back cushion
+        bch, bct = hb - (y0 + bh + ch) - uniform(rng, 0.05, 0.12), uniform(rng, 0.08, 0.15)
+        c = (-D / 2 + bt + bct / 2 - 0.02, y0 + bh + ch + bch / 2 - 0.02, 0)
+        assembly.add(softbox(c, (bct, bch, seat_w), min(bct / 2 - 0.005, 0.05), R=rot_z(uniform(rng, 4, 12))), cush)
+    return f"{'wing' if wing else 'club'}/{'legs' if legs else 'skirt'}"
+
+
 def build_extended_2(rng, assembly: Assembly) -> str:
-    """Seeds from SECOND_EXTENDED_SEED on: a shell chair, a rocking chair or a backless block
-    stool now and then (36 %), else :func:`build_extended` (whose wire chairs, stools and classic
-    chairs stay in the mix)."""
+    """Seeds from SECOND_EXTENDED_SEED on: a shell chair, a rocking chair, a backless block stool
+    or an upholstered club or wing armchair now and then (44 %), else :func:`build_extended`
+    (whose wire chairs, stools and classic chairs stay in the mix)."""
     assembly.largest_body_only = True
-    if rng.random() < 0.36:
-        return pick(rng, [_shell_chair, _rocking_chair, _block_stool])(rng, assembly)
+    if rng.random() < 0.44:
+        return pick(rng, [_shell_chair, _rocking_chair, _block_stool, _club_armchair])(rng, assembly)
     return build_extended(rng, assembly)

@@ -249,6 +249,7 @@ def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(catego
         assert m.is_watertight and m.is_volume and m.body_count == 1
         assert abs(np.linalg.norm(m.vertices, axis=1).max() - 1.0) < 1e-6
         assert not data.is_heldout_family(category, m.metadata["variant"])
+        assert "sled" not in m.metadata["variant"]  # no near relative of the held-out sled chairs
         v = np.asarray(m.vertices)
         ext = np.ptp(v, axis=0)
         floor = v[v[:, 1] < v[:, 1].min() + 0.02]

@@ -382,7 +382,7 @@ def _shell_profile(D: float, H: float, hb: float, tilt_deg: float, rb: float, th
 
 def _shell_chair(rng, assembly: Assembly) -> str:
     """A moulded shell chair: one thin (0.02-0.035) curved seat-and-back plate, its back narrowed
-    towards the top, on four thin splayed rods, an Eiffel rod base or a sled of bent tubes."""
+    towards the top, on four thin splayed rods, an Eiffel rod base or a tulip column."""
     W, D, H = uniform(rng, 0.8, 1.0), uniform(rng, 0.75, 0.95), uniform(rng, 0.8, 0.95)
     th = uniform(rng, 0.02, 0.035)
     hb, tilt, rb = uniform(rng, 0.5, 0.85), uniform(rng, 5.0, 20.0), uniform(rng, 0.1, 0.25)
@@ -393,11 +393,15 @@ def _shell_chair(rng, assembly: Assembly) -> str:
     plan = np.concatenate([plan, [(-W / 2, H)]])
     assembly.add(side ^ extrude(plan, "zy", -2.0, 2.0), shell_col)
     leg_col = metal_rgb(rng) if rng.random() < 0.6 else wood_rgb(rng)
-    base = pick(rng, ["rods", "eiffel", "sled"], [0.45, 0.3, 0.25])
+    # no sled base: sled chairs are the chairs' held-out family, and no near relative of theirs
+    # may be trained on
+    base = pick(rng, ["rods", "eiffel", "tulip"], [0.45, 0.3, 0.25])
     ys = H - th / 2
-    if base == "sled":
-        _sled_base(rng, assembly, D, W, leg_col, ys)
-        return "shell/sled"
+    if base == "tulip":  # one column flaring into a round foot
+        r, rf = uniform(rng, 0.03, 0.05), uniform(rng, 0.26, 0.36)
+        profile = [(0, 0), (rf, 0), (rf * 0.95, 0.02), (r * 2.2, 0.09), (r, 0.2), (r, ys + 0.01), (0, ys + 0.01)]
+        assembly.add(revolve(profile, "y", seg=40), leg_col)
+        return "shell/tulip"
     bracket_y = ys - 0.012
     assembly.add(box((0.0, bracket_y, 0.0), (D * 0.55, 0.03, W * 0.55)), DARK if base == "eiffel" else leg_col)
     r = uniform(rng, 0.01, 0.02)

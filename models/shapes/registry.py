@@ -139,4 +139,5 @@ SECOND_EXTENDED_SEED = 300
 SECOND_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
     "cabinet": cabinet.build_extended_2,
     "chair": chair.build_extended_2,
+    "table": table.build_extended_2,
 }

@@ -230,3 +230,52 @@ def build_extended(rng, assembly: Assembly) -> str:
     else:
         _x_base(rng, assembly, Dx, Lz, yt, leg_col)
     return f"{use}/{shape}/{base}"
+
+
+def _side_table(rng, assembly: Assembly) -> str:
+    """A side table or nightstand: a small square or round top, a drawer box or an open box under
+    it, on four thin straight or tapered legs, sometimes with a lower shelf."""
+    shape = pick(rng, ["square", "round"], [0.65, 0.35])
+    Lz = uniform(rng, 0.4, 0.65)
+    Dx = Lz * uniform(rng, 0.8, 1.0) if shape == "square" else Lz
+    H = uniform(rng, 0.45, 0.7)
+    tt = uniform(rng, 0.02, 0.04)
+    wood = wood_rgb(rng)
+    top_col = wood if rng.random() < 0.7 else plastic_rgb(rng)
+    leg_col = wood if rng.random() < 0.6 else metal_rgb(rng)
+    yt = H - tt
+    if shape == "round":
+        assembly.add(cyl((0, yt, 0), (0, H, 0), Lz / 2, seg=48), top_col)
+        Dx = Lz = Lz * 0.72  # the box and the legs inside the disc
+    else:
+        assembly.add(rbox((0, yt + tt / 2, 0), (Dx, tt, Lz), uniform(rng, 0.0, 0.04)), top_col)
+    lt = uniform(rng, 0.022, 0.045)
+    inset = uniform(rng, 0.0, 0.03)
+    xl, zl = Dx / 2 - lt / 2 - inset, Lz / 2 - lt / 2 - inset
+    tops = [(sx * xl, yt + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+    taper = uniform(rng, 0.5, 0.85) if rng.random() < 0.5 else 1.0
+    splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, rng.random() < 0.5, taper, 0.0)
+    kind = pick(rng, ["drawer", "open"], [0.6, 0.4])
+    bh = uniform(rng, 0.1, 0.22)
+    box_col = top_col if rng.random() < 0.7 else leg_col
+    assembly.add(box((0, yt - bh / 2 + 0.002, 0), (2 * xl, bh, 2 * zl)), box_col)
+    if kind == "drawer":  # a drawer front groove and a knob on the +X face
+        fy = yt - bh / 2
+        assembly.cut(box((xl, fy + bh * 0.35, 0), (0.02, 0.008, 2 * zl - 0.04)), shaded(box_col, 0.5))
+        assembly.add(cyl((xl, fy, 0), (xl + 0.03, fy, 0), 0.012, seg=10), metal_rgb(rng, [0, 1, 2]))
+    else:  # an open box: a cubby facing +X
+        m = uniform(rng, 0.015, 0.025)
+        assembly.cut(box((m, yt - bh / 2 + 0.002, 0), (2 * xl, bh - 2 * m, 2 * zl - 2 * m)), shaded(box_col, 0.7))
+    if rng.random() < 0.45:  # a lower shelf between the legs
+        ys = uniform(rng, 0.08, 0.2) * H
+        assembly.add(box((0, ys, 0), (2 * xl + lt * 0.8, uniform(rng, 0.015, 0.025), 2 * zl + lt * 0.8)), box_col)
+    return f"side/{shape}/{kind}"
+
+
+def build_extended_2(rng, assembly: Assembly) -> str:
+    """Seeds from SECOND_EXTENDED_SEED on: a side table or nightstand now and then (25 %), else
+    :func:`build_extended`."""
+    assembly.largest_body_only = True
+    if rng.random() < 0.25:
+        return _side_table(rng, assembly)
+    return build_extended(rng, assembly)

@@ -120,6 +120,31 @@ def _layout_fronts(rng, W, fronts, style, y_hi, y_lo, z_hi, z_lo):
             )
 
 
+def _legs(assembly: Assembly, D: float, W: float, yb: float, lt: float, col: RGB) -> None:
+    """Four square posts (lt at the top, tapered, set out a little at the floor) under the
+    corners of a D x W carcass whose bottom is at height yb."""
+    for sx in (-1, 1):
+        for sz in (-1, 1):
+            p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
+            assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), col)
+
+
+def _plinth(assembly: Assembly, D: float, W: float, yb: float, body_col: RGB) -> None:
+    """A recessed, darker plinth of height yb under a D x W carcass."""
+    assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
+
+
+def _groove_cutter(assembly: Assembly, g: float, xf: float, col: RGB):
+    """groove_rect(y0, y1, z0, z1): cuts a g-wide groove around that rectangle into the +X face at x = xf."""
+
+    def groove_rect(y0, y1, z0, z1):
+        outer = CrossSection.square((z1 - z0 + g, y1 - y0 + g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
+        inner = CrossSection.square((z1 - z0 - g, y1 - y0 - g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
+        assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), col)
+
+    return groove_rect
+
+
 def build(rng, assembly: Assembly) -> str:
     W = uniform(rng, 0.6, 1.6)
     D = uniform(rng, 0.35, 0.65)
@@ -143,22 +168,14 @@ def build(rng, assembly: Assembly) -> str:
         )
     if base == "legs":
         lt = uniform(rng, 0.03, 0.06)
-        lc = hcol if rng.random() < 0.5 else shaded(body_col, 0.8)
-        for sx in (-1, 1):
-            for sz in (-1, 1):
-                p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
-                assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), lc)
+        _legs(assembly, D, W, yb, lt, hcol if rng.random() < 0.5 else shaded(body_col, 0.8))
     elif base == "plinth":
-        assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
+        _plinth(assembly, D, W, yb, body_col)
     g = uniform(rng, 0.012, 0.02)  # groove width
     m = uniform(rng, 0.015, 0.04)  # margin to the carcass edge
     y_lo, y_hi = yb + m, yb + Hc - m
     z_lo, z_hi = -W / 2 + m, W / 2 - m
-
-    def groove_rect(y0, y1, z0, z1):
-        outer = CrossSection.square((z1 - z0 + g, y1 - y0 + g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
-        inner = CrossSection.square((z1 - z0 - g, y1 - y0 - g), True).translate(((z0 + z1) / 2, (y0 + y1) / 2))
-        assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
+    groove_rect = _groove_cutter(assembly, g, xf, groove)
 
     fronts: list[tuple[float, float, float, float, str]] = []  # y0, y1, z0, z1, 'door'|'drawer'
     _layout_fronts(rng, W, fronts, style, y_hi, y_lo, z_hi, z_lo)
@@ -201,21 +218,13 @@ def _hutch(rng, assembly: Assembly) -> str:
     assembly.add(box((x_up, y_top + H_up / 2 - 0.005, 0), (D_up, H_up + 0.01, W_up)), body_col)
     assembly.add(box((x_up + over / 2, y_top + H_up + tt / 2, 0), (D_up + over, tt, W_up + 2 * over)), body_col)
     if base == "legs":
-        lt = uniform(rng, 0.03, 0.06)
-        for sx in (-1, 1):
-            for sz in (-1, 1):
-                p = (sx * (D / 2 - lt), yb + 0.01, sz * (W / 2 - lt))
-                assembly.add(sq_post((p[0] + sx * 0.01, 0, p[2] + sz * 0.01), p, lt * 0.6, lt), body_col)
+        _legs(assembly, D, W, yb, uniform(rng, 0.03, 0.06), body_col)
     elif base == "plinth":
-        assembly.add(box((-0.02, yb / 2 + 0.005, 0), (D - 0.06, yb + 0.01, W - 0.04)), shaded(body_col, 0.4))
+        _plinth(assembly, D, W, yb, body_col)
     g, m = uniform(rng, 0.012, 0.02), uniform(rng, 0.015, 0.035)
 
     def section(xf, y0, y1, width, style):
-        def groove_rect(a0, a1, z0, z1):
-            outer = CrossSection.square((z1 - z0 + g, a1 - a0 + g), True).translate(((z0 + z1) / 2, (a0 + a1) / 2))
-            inner = CrossSection.square((z1 - z0 - g, a1 - a0 - g), True).translate(((z0 + z1) / 2, (a0 + a1) / 2))
-            assembly.cut(extrude(outer - inner, "zy", xf - 0.012, xf + 0.01), groove)
-
+        groove_rect = _groove_cutter(assembly, g, xf, groove)
         fronts: list[tuple[float, float, float, float, str]] = []
         _layout_fronts(rng, width, fronts, style, y1 - m, y0 + m, width / 2 - m, -width / 2 + m)
         _front_details(rng, assembly, y1 - y0, fronts, groove_rect, hcol, hkind, style, xf, y0)

@@ -389,8 +389,8 @@ def _shell_chair(rng, assembly: Assembly) -> str:
     shell_col = plastic_rgb(rng) if rng.random() < 0.7 else wood_rgb(rng)
     side = extrude(_shell_profile(D, H, hb, tilt, rb, th), "xy", -W / 2, W / 2)
     top_w = W * uniform(rng, 0.6, 0.95)
-    plan = np.array([(-W / 2, -1.0), (W / 2, -1.0), (W / 2, H), (top_w / 2, H + rb + hb), (-top_w / 2, H + rb + hb)])
-    plan = np.concatenate([plan, [(-W / 2, H)]])
+    top_y = H + rb + hb
+    plan = np.array([(-W / 2, -1.0), (W / 2, -1.0), (W / 2, H), (top_w / 2, top_y), (-top_w / 2, top_y), (-W / 2, H)])
     assembly.add(side ^ extrude(plan, "zy", -2.0, 2.0), shell_col)
     leg_col = metal_rgb(rng) if rng.random() < 0.6 else wood_rgb(rng)
     # no sled base: sled chairs are the chairs' held-out family, and no near relative of theirs

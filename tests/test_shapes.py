@@ -7,7 +7,7 @@ import pytest
 
 from disn_cli import conventions as cv
 from models import data
-from models.shapes import CATEGORIES, SYNSET_IDS, cabinet, chair, make_shape, shape_rng, table
+from models.shapes import CATEGORIES, SYNSET_IDS, bench, cabinet, chair, make_shape, shape_rng, table
 from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
 from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED
@@ -230,12 +230,13 @@ def test_seeds_below_the_extension_keep_their_shapes(category):
 
 #: The second extension's sub-types (seeds >= SECOND_EXTENDED_SEED), by variant prefix.
 SECOND_SUBTYPES = {
+    "bench": ("upholstered/", "beam/", "garden/"),
     "cabinet": ("hutch/",),
     "chair": ("shell/", "rocking/", "stool/block", "club/", "wing/"),
     "table": ("side/",),
 }
 #: Sub-types whose tallest part (a chair's back, a hutch's upper cabinet) stands at the rear.
-HIGH_AT_THE_REAR = ("shell/", "rocking/", "club/", "wing/", "hutch/")
+HIGH_AT_THE_REAR = ("shell/", "rocking/", "club/", "wing/", "hutch/", "beam/", "garden/")
 
 
 @pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
@@ -265,7 +266,12 @@ def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(catego
 
 @pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
 def test_seeds_below_the_second_extension_keep_their_shapes(category):
-    first_tier = {"cabinet": cabinet.build, "chair": chair.build_extended, "table": table.build_extended}[category]
+    first_tier = {
+        "bench": bench.build_extended,
+        "cabinet": cabinet.build,
+        "chair": chair.build_extended,
+        "table": table.build_extended,
+    }[category]
     for seed in (FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED - 1):
         assembly = Assembly()
         variant = first_tier(shape_rng(category, seed), assembly)

@@ -7,7 +7,7 @@ import pytest
 
 from disn_cli import conventions as cv
 from models import data
-from models.shapes import CATEGORIES, SYNSET_IDS, bench, cabinet, chair, make_shape, shape_rng, table
+from models.shapes import CATEGORIES, SYNSET_IDS, bench, cabinet, chair, lamp, make_shape, shape_rng, table
 from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
 from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED
@@ -233,6 +233,7 @@ SECOND_SUBTYPES = {
     "bench": ("upholstered/", "beam/", "garden/"),
     "cabinet": ("hutch/",),
     "chair": ("shell/", "rocking/", "stool/block", "club/", "wing/"),
+    "lamp": ("chandelier/", "desk/banker", "floor/pole/"),
     "table": ("side/",),
 }
 #: Sub-types whose tallest part (a chair's back, a hutch's upper cabinet) stands at the rear.
@@ -270,6 +271,7 @@ def test_seeds_below_the_second_extension_keep_their_shapes(category):
         "bench": bench.build_extended,
         "cabinet": cabinet.build,
         "chair": chair.build_extended,
+        "lamp": lamp.build_extended,
         "table": table.build_extended,
     }[category]
     for seed in (FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED - 1):

@@ -1,4 +1,6 @@
-"""Lamps: desk, table, floor, arc and pendant lamps; cone, dome, drum and torchiere shades.
+"""Lamps: desk, table, floor, arc and pendant lamps; cone, dome, drum and torchiere shades; from the
+first extension gooseneck and wire-cage lamps, from the second chandeliers, banker lamps and thin
+pole floor lamps.
 
 ``build(rng, assembly)`` adds the parts of one object and returns its variant."""
 
@@ -282,3 +284,103 @@ def build_extended(rng, assembly: Assembly) -> str:
     if rng.random() < 0.3:
         return pick(rng, [_gooseneck_lamp, _cage_lamp])(rng, assembly)
     return build(rng, assembly)
+
+
+def _chandelier(rng, assembly: Assembly) -> str:
+    """A chandelier: a ceiling canopy, a stem down to a hub and three to eight thin curved arms
+    that dip below the hub and rise to candle cups, each with a small shade or a bare bulb."""
+    metal = metal_rgb(rng)
+    shade_col = pick(rng, [jitter(rng, (240, 232, 210), 8), fabric_rgb(rng), metal])
+    ct = 2.0
+    assembly.add(cyl((0, ct - 0.04, 0), (0, ct, 0), uniform(rng, 0.08, 0.15), seg=32), metal)
+    yh = ct - uniform(rng, 0.5, 1.1)
+    hub_r = uniform(rng, 0.04, 0.08)
+    assembly.add(cyl((0, yh, 0), (0, ct - 0.02, 0), uniform(rng, 0.01, 0.02), seg=10), metal)
+    assembly.add(sphere((0, yh, 0), hub_r, 16), metal)
+    n = int(rng.integers(3, 9))
+    R, dip, rise = uniform(rng, 0.35, 0.65), uniform(rng, 0.1, 0.22), uniform(rng, 0.05, 0.25)
+    ar = uniform(rng, 0.009, 0.016)
+    shaded_cups = rng.random() < 0.6
+    s = np.linspace(0.0, 1.0, 10)
+    radius, height = R * s, yh - dip * np.sin(np.pi * s) ** 1.5 + rise * s**2
+    phase = uniform(rng, 0.0, np.pi)
+    for i in range(n):
+        a = phase + 2 * np.pi * i / n
+        d = np.array([np.cos(a), 0.0, np.sin(a)])
+        pts = [d * r + (0.0, y, 0.0) for r, y in zip(radius, height, strict=True)]
+        assembly.add(tube(pts, ar, 8), metal)
+        end = pts[-1]
+        assembly.add(cyl(end - (0, 0.01, 0), end + (0, 0.05, 0), 0.03, 0.035, seg=14), metal)  # candle cup
+        if shaded_cups:
+            rb, hs = uniform(rng, 0.07, 0.11), uniform(rng, 0.08, 0.13)
+            assembly.add(cyl(end + (0, 0.04, 0), end + (0, 0.04 + hs, 0), 0.012, seg=8), (250, 248, 235))
+            _add_shade(rng, assembly, end + (0, 0.06, 0), "cone", rb, rb * 0.6, hs, 0.012, shade_col, metal)
+        else:
+            assembly.add(sphere(end + (0, 0.09, 0), 0.04, 12), (250, 248, 235))
+    return f"chandelier/{n}/{'shades' if shaded_cups else 'bulbs'}"
+
+
+def _banker_lamp(rng, assembly: Assembly) -> str:
+    """A banker's lamp: a round or oblong base, a short straight or bent stem and a long
+    horizontal half-cylinder shade, open underneath, across the lamp (along z)."""
+    metal = metal_rgb(rng, [1, 2, 3])
+    shade_col = pick(rng, [jitter(rng, (30, 110, 60), 15), jitter(rng, (240, 232, 210), 8), plastic_rgb(rng)])
+    bh = uniform(rng, 0.03, 0.07)
+    if rng.random() < 0.5:
+        br = uniform(rng, 0.16, 0.26)
+        assembly.add(revolve([(0, 0), (br, 0), (br * 0.92, bh), (0, bh)], "y", seg=40), metal)
+    else:
+        assembly.add(rbox((0, bh / 2, 0), (uniform(rng, 0.2, 0.3), bh, uniform(rng, 0.35, 0.55)), 0.03), metal)
+    h = uniform(rng, 0.35, 0.6)
+    pr = uniform(rng, 0.01, 0.018)
+    xs = uniform(rng, 0.0, 0.15)  # the stem leans the shade forward
+    stem = [(0.0, bh - 0.005, 0.0), (0.0, h * 0.6, 0.0), (xs, h, 0.0)]
+    assembly.add(tube([np.array(q) for q in stem], pr, 8), metal)
+    r, L, t = uniform(rng, 0.08, 0.13), uniform(rng, 0.35, 0.55), uniform(rng, 0.012, 0.02)
+    c = (xs, h + r * 0.6, 0.0)
+    shell = cyl_axis(c, "z", L, r, seg=32) - cyl_axis(c, "z", L - 2 * t, r - t, seg=32)
+    shell = shell - box((xs, c[1] - r, 0.0), (2 * r + 0.02, 2 * r * uniform(rng, 0.7, 0.95), L + 0.02))
+    assembly.add(shell, shade_col)
+    assembly.add(cyl((xs, h - 0.01, 0), (xs, c[1] + r - t * 0.5, 0), pr * 1.2, seg=10), metal)  # up into the shade
+    return "desk/banker"
+
+
+def _pole_lamp(rng, assembly: Assembly) -> str:
+    """A minimal floor lamp: one very thin rod or flat bar on a round disc or a square plate,
+    a small spot head or an up-facing bowl at the top."""
+    metal = metal_rgb(rng)
+    base = pick(rng, ["disc", "plate"])
+    bh = uniform(rng, 0.015, 0.04)
+    if base == "disc":
+        assembly.add(cyl((0, 0, 0), (0, bh, 0), uniform(rng, 0.13, 0.22), seg=40), metal)
+    else:
+        bs = uniform(rng, 0.22, 0.34)
+        assembly.add(rbox((0, bh / 2, 0), (bs, bh, bs), 0.01), metal)
+    H = uniform(rng, 1.5, 1.9)
+    w = uniform(rng, 0.008, 0.016)
+    if rng.random() < 0.5:
+        assembly.add(cyl((0, bh - 0.005, 0), (0, H, 0), w, seg=10), metal)
+        stem = "rod"
+    else:
+        assembly.add(box((0, (bh + H) / 2, 0), (w * 1.6, H - bh + 0.01, w * 4)), metal)
+        stem = "bar"
+    if rng.random() < 0.5:  # a spot: a short cylinder tipped forward on a knuckle
+        head = cyl((0, 0, 0), (0, -uniform(rng, 0.12, 0.2), 0), uniform(rng, 0.04, 0.07), seg=20)
+        assembly.add(transformed(head, rot_z(uniform(rng, 40, 80)), (0, H, 0)), metal)
+        assembly.add(sphere((0, H, 0), w * 2.2, 10), metal)
+        top = "spot"
+    else:  # a torchiere bowl opening up
+        rb = uniform(rng, 0.15, 0.25)
+        _add_shade(rng, assembly, (0, H - 0.01, 0), "cone", rb * 0.3, rb, rb * 0.5, 0.015, metal, metal, False)
+        assembly.add(cyl((0, H - 0.02, 0), (0, H + 0.03, 0), rb * 0.3, seg=24), metal)
+        top = "bowl"
+    return f"floor/pole/{base}/{stem}/{top}"
+
+
+def build_extended_2(rng, assembly: Assembly) -> str:
+    """Seeds from SECOND_EXTENDED_SEED on: now and then (30 %) a chandelier, a banker lamp or a
+    thin pole floor lamp, else :func:`build_extended`."""
+    assembly.largest_body_only = True
+    if rng.random() < 0.3:
+        return pick(rng, [_chandelier, _banker_lamp, _pole_lamp])(rng, assembly)
+    return build_extended(rng, assembly)

@@ -140,5 +140,6 @@ SECOND_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], 
     "bench": bench.build_extended_2,
     "cabinet": cabinet.build_extended_2,
     "chair": chair.build_extended_2,
+    "lamp": lamp.build_extended_2,
     "table": table.build_extended_2,
 }

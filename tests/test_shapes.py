@@ -10,7 +10,7 @@ from models import data
 from models.shapes import CATEGORIES, SYNSET_IDS, bench, cabinet, chair, lamp, make_shape, shape_rng, table
 from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
-from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED
+from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS, SECOND_EXTENDED_SEED
 
 SEEDS = (0, 1, 2, 3)
 #: More seeds for the cheap orientation rules, so that most variants of a family are hit.
@@ -256,6 +256,10 @@ def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(catego
         assert abs(np.linalg.norm(m.vertices, axis=1).max() - 1.0) < 1e-6
         assert not data.is_heldout_family(category, m.metadata["variant"])
         assert "sled" not in m.metadata["variant"]  # no near relative of the held-out sled chairs
+        assembly = Assembly()  # rebuilt keeping every body: no part was left floating and dropped
+        SECOND_EXTENDED_GENERATORS[category](shape_rng(category, m.metadata["seed"]), assembly)
+        assembly.largest_body_only = False
+        assert sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose()) == 1
         v = np.asarray(m.vertices)
         ext = np.ptp(v, axis=0)
         floor = v[v[:, 1] < v[:, 1].min() + 0.02]

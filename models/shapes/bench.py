@@ -203,7 +203,7 @@ def _beam_bench(rng, assembly: Assembly) -> str:
     t = uniform(rng, 0.015, 0.03)  # the seats are thin plates
     bw = uniform(rng, 0.05, 0.09)  # the beam's square section
     yb = H - t - uniform(rng, 0.03, 0.07) - bw / 2
-    assembly.add(box((-D * 0.1, yb, 0), (bw, bw, L + uniform(rng, 0.0, 0.1))), metal)
+    assembly.add(box((-D * 0.1, yb, 0), (bw, bw, L + gap + uniform(rng, 0.02, 0.1))), metal)  # past the end arms
     hb, tilt = uniform(rng, 0.32, 0.45), uniform(rng, 6, 16)
     zs = [-L / 2 + sw / 2 + i * (sw + gap) for i in range(n)]
     for z in zs:
@@ -268,8 +268,8 @@ def _garden_bench(rng, assembly: Assembly) -> str:
         assembly.add(sq_post((xf, H - t, z), (xf, H + ha, z), lt * 0.8), frame_col)
         assembly.add(rbox(((xf + xr) / 2 + 0.03, H + ha, z), (D + 0.06, 0.03, lt * 1.3), 0.01, "y"), frame_col)
     stretcher = rng.random() < 0.6
-    if stretcher:  # a low stretcher between the ends
-        assembly.add(box((0, uniform(rng, 0.08, 0.16), 0), (0.03, 0.05, 2 * zl)), frame_col)
+    if stretcher:  # a low stretcher between the front legs
+        assembly.add(box((xf, uniform(rng, 0.08, 0.16), 0), (0.03, 0.05, 2 * zl)), frame_col)
     return f"garden/{n}" + ("/stretcher" if stretcher else "")
 
 

@@ -316,7 +316,7 @@ def _chandelier(rng, assembly: Assembly) -> str:
             assembly.add(cyl(end + (0, 0.04, 0), end + (0, 0.04 + hs, 0), 0.012, seg=8), (250, 248, 235))
             _add_shade(rng, assembly, end + (0, 0.06, 0), "cone", rb, rb * 0.6, hs, 0.012, shade_col, metal)
         else:
-            assembly.add(sphere(end + (0, 0.09, 0), 0.04, 12), (250, 248, 235))
+            assembly.add(sphere(end + (0, 0.08, 0), 0.04, 12), (250, 248, 235))  # sunk into the cup
     return f"chandelier/{n}/{'shades' if shaded_cups else 'bulbs'}"
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.builder import Assembly, pick, sometimes, uniform
 from models.shapes.materials import fabric_rgb, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.parts import splayed_legs
 from models.shapes.primitives import bar, box, cyl, cyl_axis, rbox, rot_z, softbox, sq_post, tube
@@ -151,10 +151,7 @@ def _rod_bench(rng, assembly: Assembly) -> str:
 
 def build_extended(rng, assembly: Assembly) -> str:
     """Seeds from FIRST_EXTENDED_SEED on: sometimes an A-frame or a rod bench, else :func:`build`."""
-    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
-    if rng.random() < 0.35:
-        return pick(rng, [_aframe_bench, _rod_bench])(rng, assembly)
-    return build(rng, assembly)
+    return sometimes(rng, assembly, 0.35, [_aframe_bench, _rod_bench], build)
 
 
 def _upholstered_bench(rng, assembly: Assembly) -> str:
@@ -276,7 +273,4 @@ def _garden_bench(rng, assembly: Assembly) -> str:
 def build_extended_2(rng, assembly: Assembly) -> str:
     """Seeds from SECOND_EXTENDED_SEED on: now and then (35 %) an upholstered bench, beam seating
     or a garden bench, else :func:`build_extended`."""
-    assembly.largest_body_only = True
-    if rng.random() < 0.35:
-        return pick(rng, [_upholstered_bench, _beam_bench, _garden_bench])(rng, assembly)
-    return build_extended(rng, assembly)
+    return sometimes(rng, assembly, 0.35, [_upholstered_bench, _beam_bench, _garden_bench], build_extended)

@@ -90,3 +90,13 @@ def pick(rng, options: Sequence, p: Sequence[float] | None = None):
         p = np.asarray(p, dtype=np.float64)
         p = p / p.sum()
     return options[int(rng.choice(len(options), p=p))]
+
+
+def sometimes(rng, assembly: Assembly, share: float, builders: Sequence, otherwise) -> str:
+    """An extension tier's draw: with probability ``share`` one of ``builders`` (uniformly), else
+    ``otherwise`` (the tier below); each is ``build(rng, assembly) -> variant``.  Keeps only the
+    largest body, since a lower tier's builder on another random stream can leave a sliver."""
+    assembly.largest_body_only = True
+    if rng.random() < share:
+        return pick(rng, builders)(rng, assembly)
+    return otherwise(rng, assembly)

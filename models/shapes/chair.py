@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.builder import Assembly, pick, sometimes, uniform
 from models.shapes.materials import DARK, RGB, RUBBER, fabric_rgb, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.parts import splayed_legs
 from models.shapes.primitives import (
@@ -355,10 +355,7 @@ def _stool(rng, assembly: Assembly) -> str:
 
 def build_extended(rng, assembly: Assembly) -> str:
     """Seeds from FIRST_EXTENDED_SEED on: a wire chair or a stool now and then, else :func:`build`."""
-    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
-    if rng.random() < 0.35:
-        return pick(rng, [_wire_chair, _stool])(rng, assembly)
-    return build(rng, assembly)
+    return sometimes(rng, assembly, 0.35, [_wire_chair, _stool], build)
 
 
 def _shell_profile(D: float, H: float, hb: float, tilt_deg: float, rb: float, th: float) -> np.ndarray:
@@ -537,7 +534,4 @@ def build_extended_2(rng, assembly: Assembly) -> str:
     """Seeds from SECOND_EXTENDED_SEED on: a shell chair, a rocking chair, a backless block stool
     or an upholstered club or wing armchair now and then (44 %), else :func:`build_extended`
     (whose wire chairs, stools and classic chairs stay in the mix)."""
-    assembly.largest_body_only = True
-    if rng.random() < 0.44:
-        return pick(rng, [_shell_chair, _rocking_chair, _block_stool, _club_armchair])(rng, assembly)
-    return build_extended(rng, assembly)
+    return sometimes(rng, assembly, 0.44, [_shell_chair, _rocking_chair, _block_stool, _club_armchair], build_extended)

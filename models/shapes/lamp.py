@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.builder import Assembly, pick, sometimes, uniform
 from models.shapes.materials import DARK, fabric_rgb, jitter, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.primitives import (
     Vec,
@@ -280,10 +280,7 @@ def _cage_lamp(rng, assembly: Assembly) -> str:
 
 def build_extended(rng, assembly: Assembly) -> str:
     """Seeds from FIRST_EXTENDED_SEED on: sometimes a gooseneck or a wire-cage lamp, else :func:`build`."""
-    assembly.largest_body_only = True  # the classic builder on another random stream can leave a sliver
-    if rng.random() < 0.3:
-        return pick(rng, [_gooseneck_lamp, _cage_lamp])(rng, assembly)
-    return build(rng, assembly)
+    return sometimes(rng, assembly, 0.3, [_gooseneck_lamp, _cage_lamp], build)
 
 
 def _chandelier(rng, assembly: Assembly) -> str:
@@ -380,7 +377,4 @@ def _pole_lamp(rng, assembly: Assembly) -> str:
 def build_extended_2(rng, assembly: Assembly) -> str:
     """Seeds from SECOND_EXTENDED_SEED on: now and then (30 %) a chandelier, a banker lamp or a
     thin pole floor lamp, else :func:`build_extended`."""
-    assembly.largest_body_only = True
-    if rng.random() < 0.3:
-        return pick(rng, [_chandelier, _banker_lamp, _pole_lamp])(rng, assembly)
-    return build_extended(rng, assembly)
+    return sometimes(rng, assembly, 0.3, [_chandelier, _banker_lamp, _pole_lamp], build_extended)

@@ -7,7 +7,7 @@ import pytest
 
 from disn_cli import conventions as cv
 from models import data
-from models.shapes import CATEGORIES, SYNSET_IDS, bench, cabinet, chair, lamp, make_shape, shape_rng, table
+from models.shapes import CATEGORIES, SYNSET_IDS, airplane, bench, cabinet, chair, lamp, make_shape, shape_rng, table
 from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
 from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS, SECOND_EXTENDED_SEED
@@ -269,9 +269,38 @@ def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(catego
             assert high[:, 0].mean() < v[:, 0].mean()
 
 
-@pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
+#: The airplanes' second-extension sub-types (no first tier: seeds below 300 are :func:`airplane.build`).
+SECOND_AIRPLANE_SUBTYPES = ("biplane/", "highwing/", "glider", "twinboom/")
+
+
+def test_second_extension_airplanes_are_one_solid_nose_forward_wings_along_z():
+    found: dict[str, list] = {mark: [] for mark in SECOND_AIRPLANE_SUBTYPES}
+    for seed in range(SECOND_EXTENDED_SEED, SECOND_EXTENDED_SEED + 200):
+        m = shape("airplane", seed)
+        for mark, got in found.items():
+            if m.metadata["variant"].startswith(mark) and len(got) < 3:
+                got.append(m)
+        if all(len(got) == 3 for got in found.values()):
+            break
+    assert all(len(got) == 3 for got in found.values()), {k: len(v) for k, v in found.items()}
+    for m in (m for got in found.values() for m in got):
+        assert m.is_watertight and m.is_volume and m.body_count == 1
+        assert not data.is_heldout_family("airplane", m.metadata["variant"])  # no fighter
+        assembly = Assembly()  # rebuilt keeping every body: every strut, boom and float is attached
+        SECOND_EXTENDED_GENERATORS["airplane"](shape_rng("airplane", m.metadata["seed"]), assembly)
+        assembly.largest_body_only = False
+        assert sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose()) == 1
+        v = np.asarray(m.vertices)
+        ext = np.ptp(v, axis=0)
+        assert ext[2] > 1.5 * ext[1] and ext[0] > 2 * ext[1]  # flat: wings along Z, fuselage along X
+        nose = _band(v, 0, 0.97, 1.0)
+        assert np.ptp(nose[:, 2]) < 0.4 * ext[2]  # a nose or propeller at +X, not a wing
+
+
+@pytest.mark.parametrize("category", sorted(SECOND_EXTENDED_GENERATORS))
 def test_seeds_below_the_second_extension_keep_their_shapes(category):
     first_tier = {
+        "airplane": airplane.build,
         "bench": bench.build_extended,
         "cabinet": cabinet.build,
         "chair": chair.build_extended,

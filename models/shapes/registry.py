@@ -137,6 +137,7 @@ SECOND_EXTENDED_SEED = 300
 #: Generators that add a second set of sub-types (drawn now and then, else the category's first
 #: extension), for seeds >= SECOND_EXTENDED_SEED.
 SECOND_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "airplane": airplane.build_extended_2,
     "bench": bench.build_extended_2,
     "cabinet": cabinet.build_extended_2,
     "chair": chair.build_extended_2,

@@ -1,8 +1,9 @@
-"""Contact sheet of the generator's second-extension sub-types (seeds from SECOND_EXTENDED_SEED).
+"""Contact sheet of the sub-types of one of the generator's extension tiers.
 
-    python scripts/extension_sheet.py -o docs/images/second_extension_sheet.png
+    python scripts/extension_sheet.py --tier 2 -o docs/images/second_extension_sheet.png
+    python scripts/extension_sheet.py --tier 3 -o docs/images/third_extension_sheet.png
 
-One row per sub-type: its first four shapes from seed 300 on, each rendered by the project's
+One row per sub-type: its first four shapes from the tier's first seed on (300, 400), each rendered by the project's
 renderer (models.render) from a 3D-R2N2 camera at azimuth 30, 55, 80, 105 deg, elevation 20 deg,
 labelled with category, seed and variant.
 """
@@ -21,10 +22,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # models/ is not i
 from disn_cli import camera
 from disn_cli import conventions as cv
 from models.render import Renderer, composite
-from models.shapes.registry import SECOND_EXTENDED_SEED, make_shape
+from models.shapes.registry import SECOND_EXTENDED_SEED, THIRD_EXTENDED_SEED, make_shape
 
-#: (category, variant prefix) of every row, in order.
-ROWS = (
+#: Per tier, its first seed and the (category, variant prefix) of every row, in order.
+SECOND_TIER_ROWS = (
     ("chair", "shell/"),
     ("chair", "rocking/"),
     ("chair", "stool/block"),
@@ -43,6 +44,13 @@ ROWS = (
     ("airplane", "glider"),
     ("airplane", "twinboom/"),
 )
+THIRD_TIER_ROWS = (
+    ("table", "waterfall/"),
+    ("table", "ctable/"),
+    ("table", "tiered/"),
+    ("table", "sawhorse"),
+)
+TIERS = {2: (SECOND_EXTENDED_SEED, SECOND_TIER_ROWS), 3: (THIRD_EXTENDED_SEED, THIRD_TIER_ROWS)}
 CELL_PX = 160
 PER_ROW = 4
 MAX_SEEDS = 400  # per row: a sub-type drawn 25-44 % of the time shows up well before this
@@ -59,12 +67,14 @@ def cell(mesh, azimuth_deg: float) -> Image.Image:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--tier", type=int, choices=sorted(TIERS), required=True, help="extension tier")
     parser.add_argument("-o", "--out", type=Path, required=True, help="PNG to write")
     args = parser.parse_args()
-    sheet = Image.new("RGB", (CELL_PX * PER_ROW, CELL_PX * len(ROWS)), "white")
-    for row, (category, prefix) in enumerate(ROWS):
+    first_seed, rows = TIERS[args.tier]
+    sheet = Image.new("RGB", (CELL_PX * PER_ROW, CELL_PX * len(rows)), "white")
+    for row, (category, prefix) in enumerate(rows):
         found = 0
-        for seed in range(SECOND_EXTENDED_SEED, SECOND_EXTENDED_SEED + MAX_SEEDS):
+        for seed in range(first_seed, first_seed + MAX_SEEDS):
             mesh = make_shape(category, seed)
             variant = mesh.metadata["variant"]
             if not variant.startswith(prefix):
@@ -78,7 +88,7 @@ def main() -> None:
         if found < PER_ROW:
             raise SystemExit(f"{category} {prefix}: {found} of {PER_ROW} shapes in {MAX_SEEDS} seeds")
     sheet.save(args.out, optimize=True)
-    print(f"wrote {args.out} ({len(ROWS)} rows)")
+    print(f"wrote {args.out} ({len(rows)} rows)")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,13 @@ from models import data
 from models.shapes import CATEGORIES, SYNSET_IDS, airplane, bench, cabinet, chair, lamp, make_shape, shape_rng, table
 from models.shapes.builder import Assembly
 from models.shapes.materials import GLASS
-from models.shapes.registry import FIRST_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS, SECOND_EXTENDED_SEED
+from models.shapes.registry import (
+    FIRST_EXTENDED_SEED,
+    SECOND_EXTENDED_GENERATORS,
+    SECOND_EXTENDED_SEED,
+    THIRD_EXTENDED_GENERATORS,
+    THIRD_EXTENDED_SEED,
+)
 
 SEEDS = (0, 1, 2, 3)
 #: More seeds for the cheap orientation rules, so that most variants of a family are hit.
@@ -236,14 +242,24 @@ SECOND_SUBTYPES = {
     "lamp": ("chandelier/", "desk/banker", "floor/pole/"),
     "table": ("side/",),
 }
+#: The third extension's sub-types (seeds >= THIRD_EXTENDED_SEED), by variant prefix.
+THIRD_SUBTYPES = {"table": ("waterfall/", "ctable/", "tiered/", "sawhorse")}
+#: Each furniture tier: its first seed, generators and sub-types.
+FURNITURE_TIERS = {
+    2: (SECOND_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS, SECOND_SUBTYPES),
+    3: (THIRD_EXTENDED_SEED, THIRD_EXTENDED_GENERATORS, THIRD_SUBTYPES),
+}
 #: Sub-types whose tallest part (a chair's back, a hutch's upper cabinet) stands at the rear.
 HIGH_AT_THE_REAR = ("shell/", "rocking/", "club/", "wing/", "hutch/", "beam/", "garden/")
 
 
-@pytest.mark.parametrize("category", sorted(SECOND_SUBTYPES))
-def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(category):
-    found: dict[str, list] = {mark: [] for mark in SECOND_SUBTYPES[category]}
-    for seed in range(SECOND_EXTENDED_SEED, SECOND_EXTENDED_SEED + 200):
+@pytest.mark.parametrize(
+    ("tier", "category"), [(tier, c) for tier, (_, _, subtypes) in FURNITURE_TIERS.items() for c in sorted(subtypes)]
+)
+def test_extension_subtypes_are_valid_solids_standing_on_the_floor(tier, category):
+    first_seed, generators, subtypes = FURNITURE_TIERS[tier]
+    found: dict[str, list] = {mark: [] for mark in subtypes[category]}
+    for seed in range(first_seed, first_seed + 200):
         m = shape(category, seed)
         for mark, got in found.items():
             if m.metadata["variant"].startswith(mark) and len(got) < 3:
@@ -257,7 +273,7 @@ def test_second_extension_subtypes_are_valid_solids_standing_on_the_floor(catego
         assert not data.is_heldout_family(category, m.metadata["variant"])
         assert "sled" not in m.metadata["variant"]  # no near relative of the held-out sled chairs
         assembly = Assembly()  # rebuilt keeping every body: no part was left floating and dropped
-        SECOND_EXTENDED_GENERATORS[category](shape_rng(category, m.metadata["seed"]), assembly)
+        generators[category](shape_rng(category, m.metadata["seed"]), assembly)
         assembly.largest_body_only = False
         assert sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose()) == 1
         v = np.asarray(m.vertices)
@@ -310,6 +326,16 @@ def test_seeds_below_the_second_extension_keep_their_shapes(category):
     for seed in (FIRST_EXTENDED_SEED, SECOND_EXTENDED_SEED - 1):
         assembly = Assembly()
         variant = first_tier(shape_rng(category, seed), assembly)
+        a, b = make_shape(category, seed), assembly.build()
+        assert a.metadata["variant"] == variant
+        assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+
+
+@pytest.mark.parametrize("category", sorted(THIRD_EXTENDED_GENERATORS))
+def test_seeds_below_the_third_extension_keep_their_shapes(category):
+    for seed in (SECOND_EXTENDED_SEED, THIRD_EXTENDED_SEED - 1):
+        assembly = Assembly()
+        variant = SECOND_EXTENDED_GENERATORS[category](shape_rng(category, seed), assembly)
         a, b = make_shape(category, seed), assembly.build()
         assert a.metadata["variant"] == variant
         assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)

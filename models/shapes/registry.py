@@ -91,18 +91,18 @@ def make_shape(category: str, seed: int, extended: bool = True) -> trimesh.Trime
     :func:`disn_cli.conventions.normalize_vertices`, with uint8 RGBA ``visual.face_colors``;
     ``metadata`` holds category, synset id, seed and the family variant that was drawn.
     ``extended``: False draws from the category's own generator whatever the seed; True from
-    the extension (new sub-types) of the seed's tier, if the category has one: the
-    ``EXTENDED_GENERATORS`` for seeds >= ``FIRST_EXTENDED_SEED``, the ``SECOND_EXTENDED_GENERATORS``
-    for seeds >= ``SECOND_EXTENDED_SEED``.
+    the highest of ``EXTENSION_TIERS`` that the seed reaches and that extends the category (the
+    ``EXTENDED_GENERATORS`` from ``FIRST_EXTENDED_SEED``, the ``SECOND_EXTENDED_GENERATORS`` from
+    ``SECOND_EXTENDED_SEED``, the ``THIRD_EXTENDED_GENERATORS`` from ``THIRD_EXTENDED_SEED``).
     """
     gen: Callable[[np.random.Generator, Assembly], str] | None = GENERATORS.get(category)
     if gen is None:
         raise ValueError(f"unknown category {category!r}; expected one of {CATEGORIES}")
     if extended:
-        if seed >= SECOND_EXTENDED_SEED and category in SECOND_EXTENDED_GENERATORS:
-            gen = SECOND_EXTENDED_GENERATORS[category]
-        elif seed >= FIRST_EXTENDED_SEED:
-            gen = EXTENDED_GENERATORS.get(category, gen)
+        for first_seed, generators in reversed(EXTENSION_TIERS):
+            if seed >= first_seed and category in generators:
+                gen = generators[category]
+                break
     assembly = Assembly()
     variant = gen(shape_rng(category, seed), assembly)
     mesh = assembly.build()
@@ -144,3 +144,20 @@ SECOND_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], 
     "lamp": lamp.build_extended_2,
     "table": table.build_extended_2,
 }
+
+#: Seeds from which the third extension is used (seeds below it keep their shapes: data sets of
+#: category seeds 0-399 stay valid).
+THIRD_EXTENDED_SEED = 400
+
+#: Generators that add a third set of sub-types (drawn now and then, else the category's second
+#: extension), for seeds >= THIRD_EXTENDED_SEED.
+THIRD_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "table": table.build_extended_3,
+}
+
+#: Every extension tier, lowest first: (first seed, generators by category).
+EXTENSION_TIERS: tuple[tuple[int, dict[str, Callable[[np.random.Generator, Assembly], str]]], ...] = (
+    (FIRST_EXTENDED_SEED, EXTENDED_GENERATORS),
+    (SECOND_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS),
+    (THIRD_EXTENDED_SEED, THIRD_EXTENDED_GENERATORS),
+)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.shapes.builder import Assembly, pick, uniform
+from models.shapes.builder import Assembly, pick, sometimes, uniform
 from models.shapes.materials import jitter, metal_rgb, plastic_rgb, shaded, wood_rgb
 from models.shapes.parts import splayed_legs
 from models.shapes.primitives import bar, box, cyl, rbox, revolve, tube
@@ -279,3 +279,117 @@ def build_extended_2(rng, assembly: Assembly) -> str:
     if rng.random() < 0.25:
         return _side_table(rng, assembly)
     return build_extended(rng, assembly)
+
+
+# ---------------------------------------------------------------------------------------------
+# Third extension (seeds >= registry.THIRD_EXTENDED_SEED): tables built of thin slabs, shelves
+# and splayed legs; no central column (pedestal tables are the held-out family).
+
+
+def _waterfall(rng, assembly: Assembly) -> str:
+    """A slab table: the top turns down at both ends into side slabs that reach the floor,
+    sometimes a shelf between them."""
+    use = pick(rng, ["coffee", "console", "dining"], [0.5, 0.25, 0.25])
+    H = {"coffee": uniform(rng, 0.35, 0.48), "console": uniform(rng, 0.75, 0.85), "dining": uniform(rng, 0.72, 0.78)}[
+        use
+    ]
+    Lz = {"coffee": uniform(rng, 0.9, 1.4), "console": uniform(rng, 1.0, 1.6), "dining": uniform(rng, 1.4, 2.0)}[use]
+    Dx = uniform(rng, 0.3, 0.45) if use == "console" else Lz * uniform(rng, 0.45, 0.65)
+    t = uniform(rng, 0.025, 0.06)
+    col = pick(rng, [wood_rgb(rng), plastic_rgb(rng), jitter(rng, (228, 228, 222), 6)])
+    assembly.add(box((0, H - t / 2, 0), (Dx, t, Lz)), col)
+    for sz in (-1, 1):  # each side slab runs up into the top's end
+        assembly.add(box((0, (H - t / 2) / 2, sz * (Lz / 2 - t / 2)), (Dx, H - t / 2, t)), col)
+    variant = f"waterfall/{use}"
+    if use != "dining" and rng.random() < 0.4:  # a shelf would close a dining table's knee room
+        ys = uniform(rng, 0.12, 0.35) * H
+        assembly.add(box((0, ys, 0), (Dx * uniform(rng, 0.8, 1.0), t * 0.8, Lz - t)), col)
+        variant += "/shelf"
+    return variant
+
+
+def _c_table(rng, assembly: Assembly) -> str:
+    """A C-shaped side table: a thin base plate, one flat post or two rods at the rear edge,
+    and the top cantilevered forward over the base (the C opens towards +X)."""
+    shape = pick(rng, ["rect", "round"], [0.6, 0.4])
+    H, Lz = uniform(rng, 0.5, 0.65), uniform(rng, 0.4, 0.55)
+    Dx = Lz * uniform(rng, 0.75, 1.0) if shape == "rect" else Lz
+    t, bt = uniform(rng, 0.02, 0.035), uniform(rng, 0.012, 0.025)
+    frame = metal_rgb(rng) if rng.random() < 0.7 else wood_rgb(rng)
+    top_col = wood_rgb(rng) if rng.random() < 0.6 else jitter(rng, (178, 205, 205), 6)
+    if shape == "round":
+        assembly.add(cyl((0, H - t, 0), (0, H, 0), Lz / 2, seg=48), top_col)
+        assembly.add(cyl((0, 0, 0), (0, bt, 0), Lz / 2 * uniform(rng, 0.85, 1.0), seg=48), frame)
+    else:
+        assembly.add(box((0, H - t / 2, 0), (Dx, t, Lz)), top_col)
+        assembly.add(box((0, bt / 2, 0), (Dx * uniform(rng, 0.85, 1.0), bt, Lz * uniform(rng, 0.85, 1.0))), frame)
+    x_post = -(Dx / 2) * uniform(rng, 0.7, 0.85)
+    if rng.random() < 0.5:
+        w = uniform(rng, 0.05, 0.12)
+        assembly.add(box((x_post, H / 2, 0), (uniform(rng, 0.012, 0.02), H - 0.002, w)), frame)
+        return f"ctable/{shape}/post"
+    r = uniform(rng, 0.009, 0.015)
+    for sz in (-1, 1):
+        z = sz * Lz * uniform(rng, 0.25, 0.3)
+        assembly.add(cyl((x_post, 0.001, z), (x_post, H - 0.001, z), r, seg=10), frame)
+    return f"ctable/{shape}/rods"
+
+
+def _tiered(rng, assembly: Assembly) -> str:
+    """A console or coffee table of two or three equal thin shelves on four thin legs."""
+    use = pick(rng, ["console", "coffee"])
+    levels = int(rng.integers(2, 4)) if use == "console" else 2
+    H = uniform(rng, 0.75, 0.9) if use == "console" else uniform(rng, 0.4, 0.5)
+    Lz = uniform(rng, 0.9, 1.5)
+    Dx = uniform(rng, 0.3, 0.45) if use == "console" else Lz * uniform(rng, 0.5, 0.7)
+    t = uniform(rng, 0.018, 0.035)
+    metal = rng.random() < 0.6
+    leg_col = metal_rgb(rng) if metal else wood_rgb(rng)
+    shelf_col = wood_rgb(rng) if rng.random() < 0.6 else jitter(rng, (178, 205, 205), 6)
+    lt = uniform(rng, 0.018, 0.03) if metal else uniform(rng, 0.025, 0.04)
+    inset = uniform(rng, 0.0, 0.03)
+    xl, zl = Dx / 2 - lt / 2 - inset, Lz / 2 - lt / 2 - inset
+    tops = [(sx * xl, H - t + 0.005, sz * zl) for sx in (-1, 1) for sz in (-1, 1)]
+    splayed_legs(rng, assembly, tops, 0.0, lt, leg_col, metal or rng.random() < 0.3, 1.0, 0.0)
+    assembly.add(box((0, H - t / 2, 0), (Dx, t, Lz)), shelf_col)
+    y_low = uniform(rng, 0.08, 0.18) * H
+    for k in range(levels - 1):  # the lower shelves, evenly spaced between y_low and the top
+        y = y_low + (H - t - y_low) * k / (levels - 1)
+        assembly.add(box((0, y, 0), (2 * xl + lt * 0.8, t, 2 * zl + lt * 0.8)), shelf_col)
+    return f"tiered/{use}/{levels}"
+
+
+def _sawhorse(rng, assembly: Assembly) -> str:
+    """A plank or door top on two sawhorses: a beam under the top and two pairs of splayed legs
+    each, sometimes a brace between the legs of a pair."""
+    H, Lz = uniform(rng, 0.72, 0.78), uniform(rng, 1.3, 2.0)
+    Dx, t = Lz * uniform(rng, 0.4, 0.55), uniform(rng, 0.03, 0.06)
+    top_col, horse_col = wood_rgb(rng), wood_rgb(rng) if rng.random() < 0.6 else metal_rgb(rng)
+    yt = H - t
+    assembly.add(box((0, yt + t / 2, 0), (Dx, t, Lz)), top_col)
+    bh, bw, lw = uniform(rng, 0.05, 0.08), uniform(rng, 0.04, 0.06), uniform(rng, 0.03, 0.045)
+    inset, spread = uniform(rng, 0.15, 0.3) * Lz / 2, uniform(rng, 0.12, 0.2)
+    braced = rng.random() < 0.5
+    for sz in (-1, 1):
+        z = sz * (Lz / 2 - inset)
+        assembly.add(box((0, yt - bh / 2 + 0.002, z), (Dx * uniform(rng, 0.85, 0.95), bh, bw)), horse_col)
+        for sx in (-1, 1):
+            x = sx * Dx * 0.38
+            feet = []
+            for side in (-1, 1):  # the two legs of a pair splay apart along z
+                foot = (x + sx * 0.04, 0.0, z + side * spread)
+                assembly.add(bar((x, yt - bh / 2, z + side * bw * 0.25), foot, lw, lw * 0.8), horse_col)
+                feet.append(foot)
+            if braced:  # a brace across the pair at a third of the height
+                f = 0.33
+                a = (x + sx * 0.04 * (1 - f), yt * f, z - spread * (1 - f))
+                b = (x + sx * 0.04 * (1 - f), yt * f, z + spread * (1 - f))
+                assembly.add(bar(a, b, lw * 0.7, lw * 0.6), horse_col)
+    return "sawhorse" + ("/braced" if braced else "")
+
+
+def build_extended_3(rng, assembly: Assembly) -> str:
+    """Seeds from THIRD_EXTENDED_SEED on: now and then (40 %) a waterfall slab table, a C-shaped
+    side table, a tiered console or coffee table, or a top on sawhorses, else
+    :func:`build_extended_2`."""
+    return sometimes(rng, assembly, 0.4, [_waterfall, _c_table, _tiered, _sawhorse], build_extended_2)

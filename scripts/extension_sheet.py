@@ -45,6 +45,9 @@ SECOND_TIER_ROWS = (
     ("airplane", "twinboom/"),
 )
 THIRD_TIER_ROWS = (
+    ("lamp", "floor/tree/"),
+    ("lamp", "table/globe/"),
+    ("lamp", "floor/track/"),
     ("table", "waterfall/"),
     ("table", "ctable/"),
     ("table", "tiered/"),

@@ -243,7 +243,10 @@ SECOND_SUBTYPES = {
     "table": ("side/",),
 }
 #: The third extension's sub-types (seeds >= THIRD_EXTENDED_SEED), by variant prefix.
-THIRD_SUBTYPES = {"table": ("waterfall/", "ctable/", "tiered/", "sawhorse")}
+THIRD_SUBTYPES = {
+    "lamp": ("floor/tree/", "table/globe/", "floor/track/"),
+    "table": ("waterfall/", "ctable/", "tiered/", "sawhorse"),
+}
 #: Each furniture tier: its first seed, generators and sub-types.
 FURNITURE_TIERS = {
     2: (SECOND_EXTENDED_SEED, SECOND_EXTENDED_GENERATORS, SECOND_SUBTYPES),

@@ -1,6 +1,6 @@
 """Lamps: desk, table, floor, arc and pendant lamps; cone, dome, drum and torchiere shades; from the
 first extension gooseneck and wire-cage lamps, from the second chandeliers, banker lamps and thin
-pole floor lamps.
+pole floor lamps, from the third tree, globe and track lamps.
 
 ``build(rng, assembly)`` adds the parts of one object and returns its variant."""
 
@@ -15,6 +15,7 @@ from models.shapes.primitives import (
     box,
     cyl,
     cyl_axis,
+    ellipsoid,
     rbox,
     revolve,
     rot_z,
@@ -378,3 +379,85 @@ def build_extended_2(rng, assembly: Assembly) -> str:
     """Seeds from SECOND_EXTENDED_SEED on: now and then (30 %) a chandelier, a banker lamp or a
     thin pole floor lamp, else :func:`build_extended`."""
     return sometimes(rng, assembly, 0.3, [_chandelier, _banker_lamp, _pole_lamp], build_extended)
+
+
+# ---------------------------------------------------------------------------------------------
+# Third extension (seeds >= registry.THIRD_EXTENDED_SEED): thin-armed floor lamps and globes;
+# none on three legs (tripod lamps are the held-out family).
+
+
+def _tree_lamp(rng, assembly: Assembly) -> str:
+    """A tree floor lamp: a disc base, a thin pole and three to five thin arms branching from
+    its upper part at staggered heights, each curving out and up to a small shade."""
+    metal = metal_rgb(rng)
+    shade_col = pick(rng, [jitter(rng, (240, 232, 210), 8), fabric_rgb(rng), metal])
+    bh, br = uniform(rng, 0.02, 0.05), uniform(rng, 0.15, 0.24)
+    assembly.add(cyl((0, 0, 0), (0, bh, 0), br, seg=40), metal)
+    H, pr = uniform(rng, 1.5, 1.9), uniform(rng, 0.012, 0.02)
+    assembly.add(cyl((0, bh - 0.005, 0), (0, H, 0), pr, seg=12), metal)
+    n = int(rng.integers(3, 6))
+    ar, phase = uniform(rng, 0.008, 0.013), uniform(rng, 0.0, 2 * np.pi)
+    s = np.linspace(0.0, 1.0, 8)
+    for i in range(n):
+        a = phase + 2 * np.pi * i / n + uniform(rng, -0.3, 0.3)
+        d = np.array([np.cos(a), 0.0, np.sin(a)])
+        y0 = H * uniform(rng, 0.6, 0.95)
+        reach, lift = uniform(rng, 0.25, 0.45), uniform(rng, 0.05, 0.25)
+        pts = [d * (reach * u) + (0.0, y0 + lift * u**2, 0.0) for u in s]
+        assembly.add(tube(pts, ar, 8), metal)
+        rb, hs = uniform(rng, 0.08, 0.13), uniform(rng, 0.1, 0.16)
+        end = pts[-1]
+        _add_shade(rng, assembly, end - (0, hs - 0.02, 0), "cone", rb, rb * 0.55, hs, 0.012, shade_col, metal)
+    return f"floor/tree/{n}"
+
+
+def _globe_lamp(rng, assembly: Assembly) -> str:
+    """A globe table lamp: a sphere (or a flattened one) of opal glass on a short thin stem and a
+    round base, or sitting in a socket cup on the base."""
+    metal = metal_rgb(rng)
+    glass = jitter(rng, (246, 244, 236), 5)
+    bh, br = uniform(rng, 0.03, 0.06), uniform(rng, 0.1, 0.18)
+    assembly.add(revolve([(0, 0), (br, 0), (br * 0.9, bh), (0, bh)], "y", seg=40), metal)
+    R = uniform(rng, 0.12, 0.22)
+    flat = uniform(rng, 0.75, 1.0)
+    if rng.random() < 0.5:
+        h = uniform(rng, 0.15, 0.4)
+        assembly.add(cyl((0, bh - 0.005, 0), (0, h + 0.02, 0), uniform(rng, 0.01, 0.018), seg=10), metal)
+        yc, kind = h + R * flat, "stem"
+    else:
+        cup = uniform(rng, 0.04, 0.07)
+        assembly.add(cyl((0, bh - 0.005, 0), (0, bh + cup, 0), R * 0.45, R * 0.55, seg=24), metal)
+        yc, kind = bh + cup + R * flat * 0.85, "socket"
+    assembly.add(ellipsoid((0, yc, 0), (R, R * flat, R), 48), glass)
+    return f"table/globe/{kind}"
+
+
+def _track_lamp(rng, assembly: Assembly) -> str:
+    """A track floor lamp: a thin pole on a disc or plate, a horizontal bar across its top and two
+    to four small spots hanging from the bar on short stems, tipped towards the front (+X)."""
+    metal = metal_rgb(rng)
+    bh = uniform(rng, 0.02, 0.04)
+    if rng.random() < 0.5:
+        assembly.add(cyl((0, 0, 0), (0, bh, 0), uniform(rng, 0.14, 0.22), seg=40), metal)
+    else:
+        bs = uniform(rng, 0.24, 0.34)
+        assembly.add(rbox((0, bh / 2, 0), (bs, bh, bs), 0.01), metal)
+    H, pr = uniform(rng, 1.4, 1.8), uniform(rng, 0.01, 0.018)
+    assembly.add(cyl((0, bh - 0.005, 0), (0, H, 0), pr, seg=10), metal)
+    n, half = int(rng.integers(2, 5)), uniform(rng, 0.2, 0.4)
+    bw = uniform(rng, 0.02, 0.035)
+    assembly.add(box((0, H, 0), (bw, bw, 2 * half + 0.04)), metal)
+    tilt = uniform(rng, 20, 50)
+    for z in np.linspace(-half, half, n):
+        stem = uniform(rng, 0.05, 0.1)
+        assembly.add(cyl((0, H, z), (0, H - stem, z), 0.007, seg=8), metal)
+        head = cyl((0, 0, 0), (0, -uniform(rng, 0.1, 0.16), 0), uniform(rng, 0.035, 0.055), seg=18)
+        assembly.add(transformed(head, rot_z(tilt), (0, H - stem, z)), metal)
+        assembly.add(sphere((0, H - stem, z), 0.016, 10), metal)
+    return f"floor/track/{n}"
+
+
+def build_extended_3(rng, assembly: Assembly) -> str:
+    """Seeds from THIRD_EXTENDED_SEED on: now and then (35 %) a tree floor lamp, a globe table
+    lamp or a track floor lamp, else :func:`build_extended_2`."""
+    return sometimes(rng, assembly, 0.35, [_tree_lamp, _globe_lamp, _track_lamp], build_extended_2)

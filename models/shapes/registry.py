@@ -152,6 +152,7 @@ THIRD_EXTENDED_SEED = 400
 #: Generators that add a third set of sub-types (drawn now and then, else the category's second
 #: extension), for seeds >= THIRD_EXTENDED_SEED.
 THIRD_EXTENDED_GENERATORS: dict[str, Callable[[np.random.Generator, Assembly], str]] = {
+    "lamp": lamp.build_extended_3,
     "table": table.build_extended_3,
 }
 

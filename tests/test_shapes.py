@@ -256,29 +256,41 @@ FURNITURE_TIERS = {
 HIGH_AT_THE_REAR = ("shell/", "rocking/", "club/", "wing/", "hutch/", "beam/", "garden/")
 
 
+def _first_of_each_subtype(category, first_seed, marks, per_mark=3) -> list:
+    """The first ``per_mark`` shapes from ``first_seed`` on whose variant starts with each mark
+    (asserting that 200 seeds hold them all)."""
+    found: dict[str, list] = {mark: [] for mark in marks}
+    for seed in range(first_seed, first_seed + 200):
+        m = shape(category, seed)
+        for mark, got in found.items():
+            if m.metadata["variant"].startswith(mark) and len(got) < per_mark:
+                got.append(m)
+        if all(len(got) == per_mark for got in found.values()):
+            break
+    assert all(len(got) == per_mark for got in found.values()), {k: len(v) for k, v in found.items()}
+    return [m for got in found.values() for m in got]
+
+
+def _bodies_when_rebuilt(generator, category, mesh) -> int:
+    """The bodies of ``mesh``'s shape rebuilt by ``generator`` keeping every body (make_shape keeps
+    the largest), so a part left floating shows."""
+    assembly = Assembly()
+    generator(shape_rng(category, mesh.metadata["seed"]), assembly)
+    assembly.largest_body_only = False
+    return sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose())
+
+
 @pytest.mark.parametrize(
     ("tier", "category"), [(tier, c) for tier, (_, _, subtypes) in FURNITURE_TIERS.items() for c in sorted(subtypes)]
 )
 def test_extension_subtypes_are_valid_solids_standing_on_the_floor(tier, category):
     first_seed, generators, subtypes = FURNITURE_TIERS[tier]
-    found: dict[str, list] = {mark: [] for mark in subtypes[category]}
-    for seed in range(first_seed, first_seed + 200):
-        m = shape(category, seed)
-        for mark, got in found.items():
-            if m.metadata["variant"].startswith(mark) and len(got) < 3:
-                got.append(m)
-        if all(len(got) == 3 for got in found.values()):
-            break
-    assert all(len(got) == 3 for got in found.values()), {k: len(v) for k, v in found.items()}
-    for m in (m for got in found.values() for m in got):
+    for m in _first_of_each_subtype(category, first_seed, subtypes[category]):
         assert m.is_watertight and m.is_volume and m.body_count == 1
         assert abs(np.linalg.norm(m.vertices, axis=1).max() - 1.0) < 1e-6
         assert not data.is_heldout_family(category, m.metadata["variant"])
         assert "sled" not in m.metadata["variant"]  # no near relative of the held-out sled chairs
-        assembly = Assembly()  # rebuilt keeping every body: no part was left floating and dropped
-        generators[category](shape_rng(category, m.metadata["seed"]), assembly)
-        assembly.largest_body_only = False
-        assert sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose()) == 1
+        assert _bodies_when_rebuilt(generators[category], category, m) == 1  # no part left floating, dropped
         v = np.asarray(m.vertices)
         ext = np.ptp(v, axis=0)
         floor = v[v[:, 1] < v[:, 1].min() + 0.02]
@@ -293,22 +305,11 @@ SECOND_AIRPLANE_SUBTYPES = ("biplane/", "highwing/", "glider", "twinboom/")
 
 
 def test_second_extension_airplanes_are_one_solid_nose_forward_wings_along_z():
-    found: dict[str, list] = {mark: [] for mark in SECOND_AIRPLANE_SUBTYPES}
-    for seed in range(SECOND_EXTENDED_SEED, SECOND_EXTENDED_SEED + 200):
-        m = shape("airplane", seed)
-        for mark, got in found.items():
-            if m.metadata["variant"].startswith(mark) and len(got) < 3:
-                got.append(m)
-        if all(len(got) == 3 for got in found.values()):
-            break
-    assert all(len(got) == 3 for got in found.values()), {k: len(v) for k, v in found.items()}
-    for m in (m for got in found.values() for m in got):
+    for m in _first_of_each_subtype("airplane", SECOND_EXTENDED_SEED, SECOND_AIRPLANE_SUBTYPES):
         assert m.is_watertight and m.is_volume and m.body_count == 1
         assert not data.is_heldout_family("airplane", m.metadata["variant"])  # no fighter
-        assembly = Assembly()  # rebuilt keeping every body: every strut, boom and float is attached
-        SECOND_EXTENDED_GENERATORS["airplane"](shape_rng("airplane", m.metadata["seed"]), assembly)
-        assembly.largest_body_only = False
-        assert sum(piece.volume() > 1e-7 for piece in assembly.manifold()[0].decompose()) == 1
+        # every strut, boom and float is attached
+        assert _bodies_when_rebuilt(SECOND_EXTENDED_GENERATORS["airplane"], "airplane", m) == 1
         v = np.asarray(m.vertices)
         ext = np.ptp(v, axis=0)
         assert ext[2] > 1.5 * ext[1] and ext[0] > 2 * ext[1]  # flat: wings along Z, fuselage along X

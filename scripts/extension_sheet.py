@@ -24,7 +24,7 @@ from disn_cli import conventions as cv
 from models.render import Renderer, composite
 from models.shapes.registry import SECOND_EXTENDED_SEED, THIRD_EXTENDED_SEED, make_shape
 
-#: Per tier, its first seed and the (category, variant prefix) of every row, in order.
+#: The (category, variant prefix) of every row of a tier's sheet, in order.
 SECOND_TIER_ROWS = (
     ("chair", "shell/"),
     ("chair", "rocking/"),
@@ -53,6 +53,7 @@ THIRD_TIER_ROWS = (
     ("table", "tiered/"),
     ("table", "sawhorse"),
 )
+#: Per tier: its first seed and its rows.
 TIERS = {2: (SECOND_EXTENDED_SEED, SECOND_TIER_ROWS), 3: (THIRD_EXTENDED_SEED, THIRD_TIER_ROWS)}
 CELL_PX = 160
 PER_ROW = 4

@@ -2,6 +2,7 @@
 splits, atomic and resumable generation."""
 
 import json
+import os
 import shutil
 
 import numpy as np
@@ -162,6 +163,24 @@ def test_generation_is_deterministic_and_resumes(tmp_path, tiny_dataset):  # noq
     assert (other / "lamp" / "lamp_00003" / "views.json").read_text() == first
     records = json.loads(first)["views"]
     assert any(np.abs(r["shift"]).max() > 0 for r in records)  # the hard regime shifts
+
+
+def test_spawned_workers_write_what_one_process_writes(tmp_path, monkeypatch):
+    """Two workers (spawned, one native thread each) write byte-identical shapes to one
+    in-process job, and the caller's thread settings are left as they were."""
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    monkeypatch.delenv("IGL_NUM_THREADS", raising=False)
+    kwargs = dict(per_category=2, views=2, size_px=64, regime="easy", seed=11, categories=["table"], aux=False)
+    generate(tmp_path / "one", jobs=1, **kwargs)
+    generate(tmp_path / "two", jobs=2, worker_threads=1, **kwargs)
+    for seed in (11, 12):
+        stem = f"table/table_{seed:05d}"
+        for name in ("views.json", "views/00.png", "views/01.png", "mesh.ply"):
+            assert (tmp_path / "one" / stem / name).read_bytes() == (tmp_path / "two" / stem / name).read_bytes(), name
+        for name in ("samples.npz", "eval.npz"):  # zip entries carry their write time: compare the arrays
+            one, two = np.load(tmp_path / "one" / stem / name), np.load(tmp_path / "two" / stem / name)
+            assert one.files == two.files and all(np.array_equal(one[k], two[k]) for k in one.files), name
+    assert os.environ["OMP_NUM_THREADS"] == "7" and "IGL_NUM_THREADS" not in os.environ
 
 
 def test_split_rule():

@@ -37,6 +37,12 @@ def main(argv=None) -> int:
     g.add_argument("--seed", type=int, default=0, help="first shape seed")
     g.add_argument("--categories", nargs="*", default=None)
     g.add_argument("--jobs", type=int, default=2)
+    g.add_argument(
+        "--worker-threads",
+        type=int,
+        default=None,
+        help="native-library threads per worker (default: cores / jobs, at least 1; 0: each library's default)",
+    )
     g.add_argument("--scheme", choices=["bands", "gaussian"], default="bands")
     g.add_argument("--no-aux", action="store_true", help="skip depth/normal/albedo images")
     x = sub.add_parser("index", help="rewrite splits.json / families.json / dataset.json of a data set folder")
@@ -61,6 +67,7 @@ def main(argv=None) -> int:
             args.jobs,
             args.scheme,
             not args.no_aux,
+            args.worker_threads,
         )
         print(json.dumps(meta["counts"]), f"in {meta['generation_seconds_last_run']} s")
     elif args.command == "index":

@@ -8,7 +8,6 @@ library's own default (a thread per core in every worker), with and without the 
 
 from __future__ import annotations
 
-import os
 import sys
 import tempfile
 import time
@@ -18,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.common import machine_line, make_parser, table  # noqa: E402
 from models.data import generate  # noqa: E402
+from models.data.generate import default_worker_threads  # noqa: E402
 from models.shapes import CATEGORIES, make_shape  # noqa: E402
 
 
@@ -34,7 +34,7 @@ def main() -> None:
         for s in range(5):
             make_shape(c, 1000 + s)
     shape_s = (time.perf_counter() - t) / (5 * len(CATEGORIES))
-    per_worker = max(1, (os.cpu_count() or 1) // args.jobs)
+    per_worker = default_worker_threads(args.jobs)
     settings = [
         (f"aux={'yes' if aux else 'no'}, threads/worker {label}", aux, threads)
         for aux in (True, False)

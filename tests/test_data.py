@@ -166,8 +166,8 @@ def test_generation_is_deterministic_and_resumes(tmp_path, tiny_dataset):  # noq
 
 
 def test_spawned_workers_write_what_one_process_writes(tmp_path, monkeypatch):
-    """Two workers (spawned, one native thread each) write byte-identical shapes to one
-    in-process job, and the caller's thread settings are left as they were."""
+    """Two workers (spawned, one native thread each) write the same shapes (files byte for byte,
+    arrays value for value) as one in-process job, and the caller's thread settings are left as they were."""
     monkeypatch.setenv("OMP_NUM_THREADS", "7")
     monkeypatch.delenv("IGL_NUM_THREADS", raising=False)
     kwargs = dict(per_category=2, views=2, size_px=64, regime="easy", seed=11, categories=["table"], aux=False)

@@ -55,6 +55,11 @@ def _generate_one(job) -> tuple[str, str | None, float]:
     return shape_id, mesh.metadata["variant"], time.perf_counter() - t0
 
 
+def default_worker_threads(jobs: int) -> int:
+    """Native-library threads per worker when ``jobs`` workers share this machine's cores."""
+    return max(1, (os.cpu_count() or 1) // jobs)
+
+
 def _run(work: list, jobs: int, worker_threads: int | None):
     """_generate_one over ``work`` in order: in this process for one job (its libraries keep
     their threads), else in ``jobs`` spawned workers with ``worker_threads`` threads each."""
@@ -62,7 +67,7 @@ def _run(work: list, jobs: int, worker_threads: int | None):
         yield from map(_generate_one, work)
         return
     if worker_threads is None:
-        worker_threads = max(1, (os.cpu_count() or 1) // jobs)
+        worker_threads = default_worker_threads(jobs)
     threads = _worker_threads(worker_threads) if worker_threads > 0 else contextlib.nullcontext()
     # spawned, not forked: a forked worker keeps the thread counts its parent's libraries read
     with threads, ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:

@@ -87,3 +87,21 @@ def test_thin_parts_are_present():
     """Rods and plates of 0.02-0.07 nominal stay under 0.04 after normalisation in many shapes."""
     thin = [np.mean(_thickness(shape(seed)) < 0.04) for seed in range(24)]
     assert sum(share > 0.1 for share in thin) >= 6, thin
+
+
+SHELL_SEEDS = [seed for seed in range(200) if _drawn_grammar(seed) == "shell_cutouts"][:6]
+
+
+@pytest.mark.parametrize("seed", SHELL_SEEDS)
+def test_shell_cavity_is_open_to_the_top(seed):
+    """A shell's cavity shows in every view: the points beside its axis at mid-height are
+    outside the solid and the ray straight up from them leaves the object (no lid, and a box's
+    rim is a frame). A closed cavity would be the image of a solid."""
+    m = shape(seed)
+    lo, hi = m.bounds
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    for offset in (0.3, -0.3):  # beside the axis: a bucket's handle crosses the opening on it
+        point = np.array([[centre[0], centre[1], centre[2] + offset * half[2]]])
+        assert not m.contains(point)[0]
+        hits, _, _ = m.ray.intersects_location(point, np.array([[0.0, 1.0, 0.0]]))
+        assert len(hits) == 0, f"seed {seed}: the cavity is closed above"

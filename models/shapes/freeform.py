@@ -286,16 +286,20 @@ def _rod_lattice(rng, assembly: Assembly) -> None:
 
 
 def _shell_cutouts(rng, assembly: Assembly) -> None:
-    """A hollow box or cylinder (wall 0.02-0.05), open or closed on top, with rows of windows or
-    round holes cut through its walls, and a lid, rim or handle."""
+    """A hollow box or cylinder (wall 0.02-0.05), open on top, with rows of windows or round
+    holes cut through its walls, and a rim or a handle across the opening.
+
+    Never closed on top: seen from outside, a lidded shell whose windows face away from the
+    camera is the image of a solid, and training on it taught the SDF network to hollow out
+    solid boxes and cylinders (the held-out column loudspeakers).  The views' 20-30 deg
+    elevation shows the opening in every view."""
     outer_col, inner_col, extra_col = _colours(rng)
     wall = _thin(rng, 0.02, 0.05)
     round_ = rng.random() < 0.45
     h = uniform(rng, 0.5, 1.8)
     w = uniform(rng, 0.5, 1.4)
     d = w * uniform(rng, 0.5, 1.3) if not round_ else w
-    closed_top = rng.random() < 0.4
-    top_inner = h - wall if closed_top else h + 0.1
+    top_inner = h + 0.1  # cut through the top: the opening
     if round_:
         assembly.add(cyl((0, 0, 0), (0, h, 0), w / 2, seg=40), outer_col)
         assembly.cut(cyl((0, wall, 0), (0, top_inner, 0), w / 2 - wall, seg=40), inner_col)
@@ -323,15 +327,19 @@ def _shell_cutouts(rng, assembly: Assembly) -> None:
                     cutter = box_span((0.05, y - hh / 2, u - hw / 2), (reach + wall, y + hh / 2, u + hw / 2))
                 windows.append(transformed(cutter, rot_y(angle)))
     assembly.cut(_union(windows), extra_col)
-    if not closed_top and rng.random() < 0.5:  # a rim around the opening
+    finish = rng.random()
+    if finish < 0.5:  # a rim around the opening
         if round_:
             assembly.add(torus((0, h, 0), w / 2 - wall / 2, wall, seg=40), extra_col)
-        else:
+        else:  # a frame: the slab with the opening cut through it again
             assembly.add(box((0, h, 0), (w + wall, wall * 1.5, d + wall)), extra_col)
-    elif closed_top and rng.random() < 0.6:  # a handle on the lid
+            opening = box_span((-w / 2 + wall, h - wall, -d / 2 + wall), (w / 2 - wall, h + wall, d / 2 - wall))
+            assembly.cut(opening, inner_col)
+    elif finish < 0.75:  # a bucket's handle across the opening, from wall to wall
         g = _thin(rng, 0.025, 0.05)
-        span = w * uniform(rng, 0.2, 0.5)
-        pts = [(-span / 2, h - 0.01, 0), (-span / 2, h + 0.12, 0), (span / 2, h + 0.12, 0), (span / 2, h - 0.01, 0)]
+        rise = h + uniform(rng, 0.1, 0.35)
+        x0 = w / 2 - wall / 2
+        pts = [(-x0, h - 0.02, 0), (-x0, rise, 0), (x0, rise, 0), (x0, h - 0.02, 0)]
         for a, b in zip(pts[:-1], pts[1:], strict=True):
             assembly.add(_rod(a, b, g, True), extra_col)
 

@@ -290,9 +290,8 @@ def _shell_cutouts(rng, assembly: Assembly) -> None:
     holes cut through its walls, and a rim or a handle across the opening.
 
     Never closed on top: seen from outside, a lidded shell whose windows face away from the
-    camera is the image of a solid, and training on it taught the SDF network to hollow out
-    solid boxes and cylinders (the held-out column loudspeakers).  The views' 20-30 deg
-    elevation shows the opening in every view."""
+    camera is the image of a solid, and its empty inside cannot be read from the image.  The
+    views' 20-30 deg elevation shows the opening in every view."""
     outer_col, inner_col, extra_col = _colours(rng)
     wall = _thin(rng, 0.02, 0.05)
     round_ = rng.random() < 0.45

@@ -105,3 +105,23 @@ def test_shell_cavity_is_open_to_the_top(seed):
         assert not m.contains(point)[0]
         hits, _, _ = m.ray.intersects_location(point, np.array([[0.0, 1.0, 0.0]]))
         assert len(hits) == 0, f"seed {seed}: the cavity is closed above"
+
+
+FRAME_SEEDS = [seed for seed in range(200) if _drawn_grammar(seed) == "frame_panels"][:8]
+
+
+@pytest.mark.parametrize("seed", FRAME_SEEDS)
+def test_frame_is_open_on_top(seed):
+    """A frame's inside shows in every view: rays straight down over most of a 3 x 3 grid inside
+    its footprint pass the top without meeting a plate (they meet a shelf, the bottom or nothing
+    well below it; a divider may take a row of the grid). A closed top would make a frame whose
+    sides facing the camera are closed the image of a solid box."""
+    m = shape(seed)
+    lo, hi = m.bounds
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    grid = [(centre[0] + u * half[0], centre[2] + w * half[2]) for u in (-0.3, 0, 0.3) for w in (-0.3, 0, 0.3)]
+    origins = np.array([[x, hi[1] + 0.1, z] for x, z in grid])
+    hits, rays, _ = m.ray.intersects_location(origins, np.tile([0.0, -1.0, 0.0], (len(grid), 1)), multiple_hits=False)
+    depth = np.full(len(grid), np.inf)  # below the top, as a share of the object's height
+    depth[rays] = (hi[1] - hits[:, 1]) / (hi[1] - lo[1])
+    assert np.count_nonzero(depth > 0.08) >= 6, f"seed {seed}: closed on top, depths {np.round(depth, 3)}"

@@ -159,8 +159,12 @@ def _supports(rng, assembly: Assembly, half_x: float, half_z: float, y_top: floa
 
 
 def _frame_panels(rng, assembly: Assembly) -> None:
-    """A cuboid frame of rods (12 edges) with some faces closed by plates, holes through plates,
-    and repeated shelves or a divider inside."""
+    """A cuboid frame of rods (12 edges) with some side or bottom faces closed by plates, holes
+    through plates, and repeated shelves or a divider inside.
+
+    Never closed on top, for the reason the shells are open: a frame closed on top and on the
+    sides facing the camera is the image of a solid box, and its empty inside cannot be read
+    from the image.  The views' 20-30 deg elevation shows the open top in every view."""
     frame_col, panel_col, shelf_col = _colours(rng)
     size = np.array([uniform(rng, 0.5, 1.6), uniform(rng, 0.6, 1.8), uniform(rng, 0.4, 1.4)])
     t = _thin(rng)
@@ -175,8 +179,8 @@ def _frame_panels(rng, assembly: Assembly) -> None:
             if np.count_nonzero(a != b) == 1:  # an edge of the cuboid
                 assembly.add(_rod(a, b, t, round_), frame_col)
     plate = _thin(rng, 0.02, 0.05)
-    faces = [(0, -1), (0, 1), (1, 1), (1, -1), (2, -1), (2, 1)]  # (axis, side)
-    closed = [f for f in faces if rng.random() < 0.45] or [faces[int(rng.integers(6))]]
+    faces = [(0, -1), (0, 1), (1, -1), (2, -1), (2, 1)]  # (axis, side); never (1, 1), the top
+    closed = [f for f in faces if rng.random() < 0.45] or [faces[int(rng.integers(len(faces)))]]
     if raised and (1, -1) not in closed:  # the supports carry a bottom plate
         closed.append((1, -1))
     for axis, side in closed:

@@ -38,12 +38,12 @@ Refinement rule
     * ``bound="local"`` (the default): L = ``safety_factor`` (default 1.0) x the slope measured
       around the cell (:func:`local_slope`: the corner gradient's norm, maximised over the
       cell's 3x3x3 neighbourhood).  For an exact SDF that slope is about 1 and the rule is the
-      one above; a learned field is often much flatter near its surface (the shipped model:
+      one above; a learned field is often much flatter near its surface (model 0.4.1:
       median |grad f| 0.07 within two fine cells of the surface, 13 % of a 257^3 grid within
       0.02 of zero), where a global bound refines a thick shell around every surface.  The
       local bound follows the field's own scale (a scaled field gives the same octree) and,
       with surface tracing below, gave meshes identical to dense on every analytic test field
-      and on the shipped model's fields (bench/bench_octree_fields.py) for 1.3-3.4x fewer
+      and on model 0.4.1's fields (bench/bench_octree_fields.py) for 1.3-3.4x fewer
       evaluations.
       It is measured, not proved: a part thinner than one fine cell that no sample comes near
       can be lost, nothing thicker (tests/test_octree.py, and the hypothesis test in
@@ -144,7 +144,7 @@ DEFAULT_SAFETY_FACTOR = 1.5
 #: sub-cell blob included, identical to dense.
 LOCAL_SAFETY_FACTOR = 1.0
 #: bound="local": the finest level's certification multiplier (surface tracing backs it up).
-#: 0.25 saves another 12-15 % of evaluations on the shipped model's fields but loses whole rods
+#: 0.25 saves another 12-15 % of evaluations on model 0.4.1's fields but loses whole rods
 #: thinner than one fine cell that dense still samples (tests/test_reliability.py's hypothesis
 #: test; evaluations: bench/bench_octree_fields.py).
 FINEST_SAFETY_FACTOR = 0.5
@@ -157,7 +157,7 @@ FINEST_SAFETY_FACTOR = 0.5
 FINEST_COVER_FACTOR = 0.7
 #: Cells per axis of the dense coarsest level.  16 rather than 32: with the local bound every
 #: analytic test field (thin plate, rods, sub-cell sphere) comes out as dense from a base of 8
-#: already, and the shipped model's fields as with 32, for ~25k fewer evaluations (a third of
+#: already, and model 0.4.1's fields as with 32, for ~25k fewer evaluations (a third of
 #: the 128^3 octree's coarse work; bench/bench_octree.py).
 DEFAULT_BASE_RESOLUTION = 16
 #: bound="local": the smallest base.  The slope is measured on the coarsest grid first; from a

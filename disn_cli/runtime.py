@@ -126,8 +126,8 @@ class ImageFeatures:
     """The SDF image part's outputs for one image: global_term (1, 1, H) and five map slots,
     each raw (1, C_k, h_k, w_k) or projected (1, H, h_k, w_k); an export with merged maps puts the
     merged ones, projected, on their union grid (1, H, M, M) in the first merged slot, with
-    (1, 1, 1, 1) placeholders in the others (the shipped model: map0 raw (1, 16, 137, 137),
-    map1 merged (1, 256, 129, 129); see export.onnx_export.SDFImagePart)."""
+    (1, 1, 1, 1) placeholders in the others (the shipped lite0 model: map0 raw (1, 16, 69, 69),
+    map1 raw (1, 24, 35, 35), map2 merged (1, 256, 33, 33); see export.onnx_export.SDFImagePart)."""
 
     arrays: list[np.ndarray]
 

@@ -4,8 +4,9 @@ Files written to OUT (the shipped default goes to disn_cli/weights/):
     pose.onnx        image (1, 3, S, S) -> RT (1, 3, 4)   [K is fixed: see metadata]
     sdf_image.onnx   image (1, 3, S, S) -> global_term (1, 1, H), map0..map4: the fast form's
                      per-image part, raw or projected feature maps; with the shipped
-                     merge="lattice", map0 raw (1, C0, 137, 137), map1 the merged map
-                     (1, H, 129, 129), map2-map4 (1, 1, 1, 1) placeholders
+                     merge="lattice" and the lite0 encoder, map0 and map1 raw (1, 16, 69, 69)
+                     and (1, 24, 35, 35), map2 the merged map (1, H, 33, 33), map3-map4
+                     (1, 1, 1, 1) placeholders (the slim encoder: map0 raw 137^2, map1 merged 129^2)
     sdf_points.onnx  points (N, 3), RT (1, 3, 4), global_term, map0..map4 -> sdf (N,)
                      metric SDF (object units, negative inside; binary: logit difference)
     sdf_points_int8.onnx  the same point part with int8 weights (``--precision int8``; see

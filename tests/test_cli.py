@@ -1012,6 +1012,8 @@ def test_runtime_never_imports_torch(models, images, tmp_path):
         assert rc == 0, rc
         assert 'torch' not in sys.modules, 'torch imported by a reconstruction'
         assert 'onnx' not in sys.modules, 'onnx imported by a reconstruction'
+        training_side = [m for m in sys.modules if m.split('.')[0] in ('models', 'export')]
+        assert not training_side, f'the training side imported: {{training_side}}'
         print('ok')
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120, env=disn_env(), cwd=REPO)

@@ -96,6 +96,12 @@ def test_side_files_never_clobber_and_never_replace_the_input(models, tmp_path):
     before = photo.read_bytes()
     assert_one_error(_run(models, "reconstruct", photo, "-o", r / "c.obj", "--save-input", photo), 2, "chair.png")
     assert_one_error(_run(models, "reconstruct", photo, "-o", r / "c.obj", "--preview", photo, "--force"), 2)
+    # two side files on one path: a usage error, nothing written
+    twice = r / "both.png"
+    msg = assert_one_error(
+        _run(models, "reconstruct", photo, "-o", r / "c.obj", "--preview", twice, "--save-input", twice), 2
+    )
+    assert "give each output its own name" in msg
     assert photo.read_bytes() == before and all_files(r) == ["chair.png"]
     # an existing preview / saved input is kept without --force, and nothing else is written
     (r / "look.png").write_bytes(b"mine")
@@ -157,9 +163,12 @@ def test_jobs_are_bounded_by_the_inputs_and_the_cores(models, tmp_path):
     cmd += ["--model", str(models["sphere"]), "--resolution", str(RES), "-q"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=disn_env())
     most = 0
-    while proc.poll() is None:
+    deadline = time.monotonic() + TIMEOUT
+    while proc.poll() is None and time.monotonic() < deadline:
         most = max(most, len(_children(proc.pid)))
         time.sleep(0.02)
+    if proc.poll() is None:
+        proc.kill()
     _out, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 0, text(err)
     assert 0 < most <= min(3, _cores()), most
@@ -645,6 +654,7 @@ def test_messages_say_what_is_wrong(models, tmp_path):
     # `disn` alone: the help, and no empty error line
     proc = disn()
     assert "disn: error" not in text(proc.stderr) and "Usage" in text(proc.stdout) + text(proc.stderr)
+    assert proc.returncode == 2, proc.returncode
 
 
 def test_unsupported_formats_in_a_folder_are_named(models, tmp_path):

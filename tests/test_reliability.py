@@ -359,6 +359,30 @@ CORPUS = {
 
 NEEDS_NON_ROOT = {"unreadable (mode 000)"}
 
+# kind: the words docs/RELIABILITY.md promises in its error line
+MESSAGES = {
+    "zero-byte file": "file is empty",
+    "text renamed .png": "not an image file (expected PNG, JPEG",
+    "truncated PNG": "truncated or corrupt image data",
+    "truncated JPEG": "truncated or corrupt image data",
+    "garbage after PNG magic": "truncated or corrupt image data",
+    "PDF named .png": "PDF images are not supported",
+    "1x1 image": "image is 1x1 px, too small",
+    "20000x20000 header": "image is 20000x20000 px (400 MP), larger than the 64 MP limit",
+    "decompression bomb 12000^2": "larger than the 64 MP limit",
+    "600 MiB sparse file": "file is 600 MiB, larger than the 512 MiB limit",
+    "all white": "no object found (the image is empty / uniform)",
+    "all black": "no object found (the image is empty / uniform)",
+    "all transparent": "no object found (the image is fully transparent)",
+    "broken file, newline in name": "not an image file",
+    "broken file, rich markup in name": "not an image file",
+    "directory named x.png": "folder holds no image files",
+    "FIFO named .png": "not a regular file",
+    "dangling symlink (deleted file)": "no such file; check the path",
+    "symlink loop": "Too many levels of symbolic links",
+    "unreadable (mode 000)": "permission denied",
+}
+
 
 def build(kind: str, folder: Path) -> Path:
     name, make, _ = CORPUS[kind]
@@ -392,7 +416,8 @@ def test_hostile_input_single_file(disn_models, tmp_path, kind):
         assert all_files(out) == ["mesh.obj"]
         assert_valid_mesh(out / "mesh.obj")
     else:
-        assert_one_error(proc, code, name)
+        message = assert_one_error(proc, code, name)
+        assert MESSAGES[kind] in message, message
         assert all_files(out) == [], all_files(out)  # nothing, not even a temporary file
 
 

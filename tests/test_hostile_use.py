@@ -338,9 +338,18 @@ GOOD_RT = [[0.5, 0, 0, 0], [0, -0.5, 0, 0], [0, 0, -0.5, 1.4]]
     "kind,content,words",
     [
         ("zero RT", _camera_json(GOOD_K, [[0] * 4] * 3), "singular"),
-        ("zero K", _camera_json([[0] * 3] * 3, GOOD_RT), "K"),
-        ("singular K", _camera_json([[1, 1, 0], [1, 1, 0], [0, 0, 1]], GOOD_RT), "K"),
-        ("huge K", _camera_json([[1e300, 0, 68.5], [0, 1e300, 68.5], [0, 0, 1]], GOOD_RT), "K"),
+        ("zero K", _camera_json([[0] * 3] * 3, GOOD_RT), "K is not an intrinsic matrix"),
+        ("singular K", _camera_json([[1, 1, 0], [1, 1, 0], [0, 0, 1]], GOOD_RT), "K is not an intrinsic matrix"),
+        (
+            "huge K",
+            _camera_json([[1e300, 0, 68.5], [0, 1e300, 68.5], [0, 0, 1]], GOOD_RT),
+            "K is singular or ill-conditioned",
+        ),
+        (
+            "negative focal",
+            _camera_json([[-149.84375, 0, 68.5], [0, 149.84375, 68.5], [0, 0, 1]], GOOD_RT),
+            "focal length",
+        ),
         ("behind", _camera_json(GOOD_K, [[0.5, 0, 0, 0], [0, -0.5, 0, 0], [0, 0, -0.5, -1.4]]), "behind"),
         ("sheared", _camera_json(GOOD_K, [[0.5, 0.3, 0, 0], [0, -0.5, 0, 0], [0, 0, -0.5, 1.4]]), "rotation"),
         ("NaN", '{"K": [[NaN, 0, 68.5], [0, 1, 68.5], [0, 0, 1]], "RT": ' + json.dumps(GOOD_RT) + "}", "non-finite"),

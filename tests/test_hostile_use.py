@@ -378,6 +378,15 @@ def test_json_output_is_always_strict(models, tmp_path):
     for line in text(proc.stdout).splitlines():
         record = json.loads(line, parse_constant=refuse)
         assert record["status"] == "done" and record["camera"]["source"] == "file"
+    # the writer of every record: a non-finite number, however deep, becomes null
+    from disn_cli.batch import json_line
+
+    odd = {"a": float("nan"), "b": [1.0, float("inf"), {"c": -float("inf")}], "d": (2.5, float("nan"))}
+    assert json.loads(json_line(odd), parse_constant=refuse) == {
+        "a": None,
+        "b": [1.0, None, {"c": None}],
+        "d": [2.5, None],
+    }
 
 
 # ------------------------------------------------------------------ 9. documented exit codes

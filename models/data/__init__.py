@@ -6,7 +6,7 @@ Modules (imports flow downwards, no cycle)::
     generate    procedural data sets from models.shapes
     importers   external meshes and ShapeNet (+ 3D-R2N2 renderings)
     preview     contact sheets
-    layout      shape folders (atomic), the split rule, the index (splits.json, families.json, dataset.json)
+    layout      shape folders (atomic), the split rule, the index (splits, families, symmetries, dataset .json)
     views       camera sampling, rendering and the view image files
 
 The names below are the package's interface; docs/DATA.md describes the layout on disk.

@@ -3,7 +3,7 @@
 Commands::
 
     python -m models.data generate --out DIR --per-category N --views V --size 137 --regime easy --seed S
-    python -m models.data index DIR          (re)write splits.json / families.json / dataset.json
+    python -m models.data index DIR          (re)write splits.json / families.json / symmetries.json / dataset.json
     python -m models.data import-meshes MESH_DIR --out DIR --category chair --views V
     python -m models.data import-shapenet SHAPENET_DIR --renderings R2N2_DIR --out DIR
     python -m models.data preview DIR -o sheet.png
@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     )
     g.add_argument("--scheme", choices=["bands", "gaussian"], default="bands")
     g.add_argument("--no-aux", action="store_true", help="skip depth/normal/albedo images")
-    x = sub.add_parser("index", help="rewrite splits.json / families.json / dataset.json of a data set folder")
+    x = sub.add_parser("index", help="rewrite a data set folder's index (splits, families, symmetries, dataset)")
     x.add_argument("root", type=Path)
     p = sub.add_parser("preview", help="contact sheet PNG of a data set")
     p.add_argument("root", type=Path)

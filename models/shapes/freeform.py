@@ -653,7 +653,7 @@ def _ring_spokes(rng, assembly: Assembly) -> None:
             a = phase + np.pi / spokes + 2 * np.pi * i / max(spokes, 3)
             p = np.array([R * np.cos(a), y, R * np.sin(a)])
             assembly.add(_rod(p * (1, 0, 1), p, t, rng.random() < 0.5), stand_col)
-    else:  # a column under the hub
+    else:  # a support under the hub (legs, an A-frame, a sled, a column or side panels: _supports)
         _supports(rng, assembly, R * 0.7, R * 0.7, y - hub_len / 2, stand_col)
 
 

@@ -102,6 +102,10 @@ def batch(
     _check_counts(cpus_per_actor, in_flight, max_attempts, actors, num_cpus)
     if ray_address is not None and num_cpus is not None:
         raise UsageError("--num-cpus sizes a local Ray; a cluster at --ray-address has its own")
+    if force and skip_existing:
+        raise UsageError("--force and --skip-existing contradict each other: overwrite, or skip what exists")
+    if str(output) == "-":
+        raise UsageError("-o -: disn batch writes into a folder or URI prefix, never to stdout")
     options = opt.reconstruction_options(
         resolution=resolution,
         base_resolution=base_resolution,

@@ -402,6 +402,11 @@ def test_batch_replaces_a_worker_that_dies(full_run, ray_cluster, photo_folder, 
 def test_batch_usage_errors_start_no_cluster(tmp_path, photo_folder):
     proc = _batch(photo_folder, "-o", tmp_path / "o", "--resolution", "4")
     assert proc.returncode == 2 and "--resolution 4" in proc.stderr
+    proc = _batch(photo_folder, "-o", tmp_path / "o", "--force", "--skip-existing")
+    assert proc.returncode == 2 and "contradict" in proc.stderr
+    proc = _batch(photo_folder, "-o", "-")
+    assert proc.returncode == 2 and "never to stdout" in proc.stderr
+    assert not (tmp_path / "o").exists() and not Path("-").exists()
     proc = _batch(tmp_path / "missing.txt", "-o", tmp_path / "o")
     assert proc.returncode == 3 and "list file not found" in proc.stderr
     (tmp_path / "file").write_text("x")

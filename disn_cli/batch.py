@@ -200,17 +200,6 @@ def expand_inputs(inputs: list[str], quiet: bool = False) -> tuple[list[tuple[ob
     return items, saw_folder
 
 
-def _is_done(path: Path) -> bool:
-    """An earlier output counts as done when it is a non-empty regular file we can read."""
-    try:
-        if not path.is_file() or path.stat().st_size == 0:
-            return False
-        with open(path, "rb") as f:
-            return bool(f.read(1))
-    except OSError:
-        return False
-
-
 def _probe_folder(folder: Path, flag: str, named: Path | None = None, created: list[str] | None = None) -> None:
     """Create ``folder`` (and parents) and check that files can be created in it, before any
     work: a destination that refuses files (read-only, /proc, permissions) fails at once.  The
@@ -399,10 +388,12 @@ def _check_overlaps(jobs: list[Job], input_paths: list[Path]) -> None:
 
 def _sort_existing(jobs: list[Job], fmt: str, folder_mode: bool, force: bool, skip_existing: bool) -> Plan:
     """Jobs to run, to skip (done earlier) and refused (their output exists, no --force)."""
+    from disn_cli import output as out_mod
+
     plan = Plan([], fmt, folder_mode)
     for job in jobs:
         if job.output is not None and job.output.exists():
-            if skip_existing and _is_done(job.output):
+            if skip_existing and out_mod.is_complete(job.output):
                 plan.skipped.append(job)
                 continue
             if skip_existing:  # empty or unreadable: not done, redone

@@ -21,6 +21,7 @@ from disn_cli.cluster_scheduler import run_on_ray, start_ray
 from disn_cli.cluster_storage import filesystem, local_path
 from disn_cli.cluster_table import RESULTS_JSONL, RESULTS_PARQUET, ResultsTable, exists_message, failed_row, json_line
 from disn_cli.errors import OutputError
+from disn_cli.output import is_complete
 
 if TYPE_CHECKING:
     from disn_cli.cluster_plan import BatchJob
@@ -181,6 +182,8 @@ def _jobs_to_run(
     for job in jobs:
         if job.target not in existing:
             todo.append(job)
+        elif skip_existing and job.local_out and not is_complete(job.target):
+            todo.append(job)  # an empty or unreadable earlier file: not done, redone (as reconstruct does)
         elif skip_existing:
             before = rows.table.previous.get(job.name)
             keep = before is not None and before.get("status") == "done" and before.get("output") == job.output

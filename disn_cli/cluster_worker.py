@@ -17,6 +17,7 @@ from pathlib import Path
 from disn_cli.cluster_storage import filesystem, put
 from disn_cli.cluster_table import exists_message, failed_row
 from disn_cli.errors import DisnError, InputError, ModelError, OutputError
+from disn_cli.output import is_complete
 
 
 class BatchWorker:
@@ -119,9 +120,12 @@ class BatchWorker:
             if self.error is not None:
                 raise ModelError(self.error[0])
             if self._exists(job) and not job.get("rewrite"):
-                if self.skip_existing:
+                incomplete = job["local_out"] and not is_complete(job["target"])
+                if self.skip_existing and not incomplete:
                     return {"input": job["name"], "output": job["output"], "status": "skipped"}
-                if not self.force:
+                if self.skip_existing:  # an empty or unreadable earlier file: redone, as reconstruct does
+                    job = {**job, "rewrite": True}
+                elif not self.force:
                     raise OutputError(exists_message(job["output"]))
             result = pipeline.reconstruct(self.model, self._read(job), job["name"], self.options)
             t = time.perf_counter()

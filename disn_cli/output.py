@@ -165,6 +165,18 @@ def _remove_file(full: str) -> bool:
     return False
 
 
+def is_complete(path: str | os.PathLike) -> bool:
+    """An earlier output counts as done (``--skip-existing``) when it is a non-empty regular file
+    that can be read; an empty or unreadable one is redone."""
+    try:
+        if not os.path.isfile(path) or os.path.getsize(path) == 0:
+            return False
+        with open(path, "rb") as f:
+            return bool(f.read(1))
+    except OSError:
+        return False
+
+
 def make_folders(folder: str | os.PathLike) -> list[str]:
     """``mkdir -p`` without recursion (a folder may be nested thousands of levels deep; pathlib's
     and os.makedirs' recursion would run out of stack first).  Raises OSError like mkdir.

@@ -36,6 +36,17 @@ def test_a_retry_after_a_worker_died_rewrites_its_mesh(tmp_path):
     assert (tmp_path / "out" / "chair.obj").read_bytes() == written
 
 
+def test_skip_existing_redoes_an_empty_file_and_skips_a_mesh(tmp_path):
+    worker = BatchWorker(options={"resolution": 32}, **{**WORKER, "skip_existing": True})
+    job = _job(tmp_path)
+    target = tmp_path / "out" / "chair.obj"
+    target.parent.mkdir()
+    target.write_bytes(b"")  # what a full disk or another tool may leave
+    redone = worker.run(job.as_dict())
+    assert redone["status"] == "done" and target.stat().st_size > 0
+    assert worker.run(job.as_dict())["status"] == "skipped"
+
+
 class _Task:
     def __init__(self, call):
         self.call = call

@@ -399,6 +399,24 @@ def test_batch_replaces_a_worker_that_dies(full_run, ray_cluster, photo_folder, 
     assert len(_meshes(out)) == 8
 
 
+def test_skip_existing_redoes_an_empty_earlier_mesh(ray_cluster, photo_folder, tmp_path):
+    """As with reconstruct --skip-existing: an empty file where a mesh goes is not done."""
+    listed = tmp_path / "two.txt"
+    listed.write_text(f"{photo_folder / 'img_01.png'}\n{photo_folder / 'img_02.png'}\n")
+    out = tmp_path / "m"
+    out.mkdir()
+    (out / "img_01.obj").write_bytes(b"")
+    args = [listed, "-o", out, "--resolution", RESOLUTION, "--ray-address", ray_cluster, "--skip-existing", "--json"]
+    proc = _batch(*args)
+    assert proc.returncode == 0, proc.stderr
+    statuses = {Path(r["output"]).name: r["status"] for r in map(json.loads, proc.stdout.splitlines())}
+    assert statuses == {"img_01.obj": "done", "img_02.obj": "done"}
+    assert (out / "img_01.obj").stat().st_size > 0
+    again = _batch(*args)
+    assert again.returncode == 0, again.stderr
+    assert {r["status"] for r in map(json.loads, again.stdout.splitlines())} == {"skipped"}
+
+
 def test_batch_usage_errors_start_no_cluster(tmp_path, photo_folder):
     proc = _batch(photo_folder, "-o", tmp_path / "o", "--resolution", "4")
     assert proc.returncode == 2 and "--resolution 4" in proc.stderr

@@ -13,7 +13,9 @@ Per shape and view:
                 2.4-wide box), F-score at 0.5/1/2/5/10/20 % of the 2.1-wide reconstruction cube;
   independent:  bounding-box normalised, best of four yaw turns: IoU (64^3, winding number),
                 Chamfer (x100), F-score at 1 / 2 % of the diagonal, extent ratio pred / gt per axis;
-  camera:       d_2D (px of the input view) and d_3D (object-scaled view units, ``--framing keep`` only).
+  camera:       d_2D (px of the input view), where the data set records its shapes' turn symmetries
+                the symmetry-aware d_2D (against the nearest turned copy of the true camera), and
+                d_3D (object-scaled view units, ``--framing keep`` only).
 
 Input framing (``--framing``): ``cli`` (default) prepares every image as ``disn reconstruct`` does:
 with the estimated camera the CLI's re-crop to its default foreground ratio, with the
@@ -42,6 +44,7 @@ from disn_cli.mesh import face_components
 from disn_cli.pipeline import Options, prepare, reconstruct_prepared
 from disn_cli.runtime import Model
 from models import scoring
+from models.symmetry import SYMMETRIES_FILE, turn_about_up
 
 CAMERA_POINTS = 2048
 #: The categories whose thin parts (legs, poles, wings) the model finds hardest: their own mean.
@@ -191,6 +194,26 @@ def d2d_original(points, K_model, RT_est, framing, K_gt, RT_gt) -> float:
     return float(np.linalg.norm(uv - camera.project(points, K_gt, RT_gt), axis=1).mean())
 
 
+def d2d_symmetric(points, K_model, RT_est, framing, K_gt, RT_gt, turns_deg) -> float:
+    """:func:`d2d_original` against the nearest of the ground-truth camera's copies turned by the
+    shape's turn symmetries ``turns_deg`` (degrees about +Y, :mod:`models.symmetry`; R' = R turn,
+    t kept, as the camera loss takes them): each copy sees the same image, so no camera network
+    can tell it from the truth.  The identity always counts."""
+    RT_gt = np.asarray(RT_gt, np.float64)
+    best = d2d_original(points, K_model, RT_est, framing, K_gt, RT_gt)
+    for angle in turns_deg:
+        if angle % 360:
+            turned = np.concatenate([RT_gt[:, :3] @ turn_about_up(angle), RT_gt[:, 3:]], axis=1)
+            best = min(best, d2d_original(points, K_model, RT_est, framing, K_gt, turned))
+    return best
+
+
+def load_symmetries(data: Path) -> dict[str, list[int]] | None:
+    """{shape id: turn angles} of a data set (its symmetries.json), None where it has none."""
+    path = Path(data) / SYMMETRIES_FILE
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def yaw_rotation(quarter_turns: int) -> np.ndarray:
     """(3, 3) rotation by quarter_turns x 90 deg about +Y (the up axis)."""
     return scoring.yaw_rotation(quarter_turns)
@@ -245,9 +268,11 @@ def evaluate_view(
     cameras: tuple[str, ...] = ("est", "gt"),
     framing: str = "cli",
     emd: bool = True,
+    turns_deg: list[int] | None = None,
 ) -> dict:
     """Rows of one view: camera errors, then per camera {paper metrics, "indep": {...}} or None
-    (no surface) or "skipped"."""
+    (no surface) or "skipped".  ``turns_deg``: the shape's turn symmetries (degrees), for the
+    symmetry-aware d_2D (None: not known, the row's ``d2d_sym_px`` is None)."""
     path = shape_dir / record["files"]["rgba"]
     K_gt, RT_gt = np.asarray(record["K"], np.float64), np.asarray(record["RT"], np.float64)
     row = {
@@ -260,6 +285,11 @@ def evaluate_view(
     prepared_est = prepare(path, shape_dir.name, est_options, model.image_size_px)
     RT_est = model.estimate_camera(prepared_est.model_rgb)
     row["d2d_px"] = d2d_original(gt_surface, model.K, RT_est, prepared_est.framing, K_gt, RT_gt)
+    row["d2d_sym_px"] = (
+        None
+        if turns_deg is None
+        else d2d_symmetric(gt_surface, model.K, RT_est, prepared_est.framing, K_gt, RT_gt, turns_deg)
+    )
     row["d3d"] = camera_errors(RT_est, RT_gt, model.K, gt_surface)[0] if framing == "keep" else None
     with tempfile.TemporaryDirectory() as tmp:
         cam_file = Path(tmp) / "camera.json"
@@ -307,7 +337,12 @@ def summarise(rows: list[dict]) -> dict:
     out = {}
     for cat in [*cats, "mean"]:
         sel = rows if cat == "mean" else [r for r in rows if r["category"] == cat]
-        entry = {"n": len(sel), "d2d_px": _mean(r["d2d_px"] for r in sel), "d3d": _mean(r.get("d3d") for r in sel)}
+        entry = {
+            "n": len(sel),
+            "d2d_px": _mean(r["d2d_px"] for r in sel),
+            "d2d_sym_px": _mean(r.get("d2d_sym_px") for r in sel),
+            "d3d": _mean(r.get("d3d") for r in sel),
+        }
         for label in ("est", "gt"):
             if all(r.get(label) == "skipped" for r in sel):
                 continue
@@ -344,6 +379,7 @@ def independent_stats(rows: list[dict], label: str) -> dict | None:
         "paper_iou_pct": _mean(s["iou_pct"] for s in paper),
         "paper_cd_x1000": _mean(s["cd_x1000"] for s in paper),
         "d2d_px": _mean(r["d2d_px"] for r in sel),
+        "d2d_sym_px": _mean(r.get("d2d_sym_px") for r in sel),
         "parts_median": float(np.median([s["parts"] for s in paper if "parts" in s])) if paper else float("nan"),
         "thickness_recall": thickness_stats([s.get("thickness_recall") for s in ok], failed),
     }
@@ -407,9 +443,9 @@ def markdown(summary: dict, title: str) -> str:
                 f"| {cat} | {e['n']} | {label} | {s['cd_x1000']:.2f} | {s['emd_x100']:.2f} | "
                 f"{s['iou_pct']:.1f} | " + " | ".join(f) + f" | {s['failed']} |"
             )
-    lines += ["", "| category | camera d_2D px | camera d_3D |", "|---|---|---|"]
+    lines += ["", "| category | camera d_2D px | symmetry-aware d_2D px | camera d_3D |", "|---|---|---|---|"]
     for cat, e in summary.items():
-        lines.append(f"| {cat} | {e['d2d_px']:.2f} | {e['d3d']:.4f} |")
+        lines.append(f"| {cat} | {e['d2d_px']:.2f} | {_f(e.get('d2d_sym_px'), '.2f')} | {e['d3d']:.4f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -435,7 +471,7 @@ def markdown_independent(indep: dict, title: str) -> str:
     lines += [
         "",
         "| split | group | camera | n | no surface | IoU % | Chamfer x100 | F@1% | F@2% | extent ratio x / y / z "
-        "(median) | paper IoU % | paper CD x1000 | camera d_2D px | mesh parts (median) |",
+        "(median) | paper IoU % | paper CD x1000 | camera d_2D px (symmetry-aware) | mesh parts (median) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in splits:
@@ -446,7 +482,8 @@ def markdown_independent(indep: dict, title: str) -> str:
                     f"| {s} | {g} | {c} | {st['n']} | {st['failed']} | {st['iou_pct']:.1f} | "
                     f"{_f(st['chamfer_x100'], '.2f')} | {st['f1']:.3f} | {st['f2']:.3f} | {ext} | "
                     f"{_f(st['paper_iou_pct'], '.1f')} | {_f(st['paper_cd_x1000'], '.2f')} | "
-                    f"{_f(st['d2d_px'], '.2f')} | {_f(st.get('parts_median', float('nan')), '.0f')} |"
+                    f"{_f(st['d2d_px'], '.2f')} ({_f(st.get('d2d_sym_px'), '.2f')}) | "
+                    f"{_f(st.get('parts_median', float('nan')), '.0f')} |"
                 )
     return "\n".join(lines) + "\n" + markdown_thickness(indep)
 
@@ -504,6 +541,7 @@ def evaluate_split(
 ) -> list[dict]:
     """Rows of every selected view of every shape in ``ids``."""
     rows = []
+    symmetries = load_symmetries(data)
     t0 = time.perf_counter()
     for i, sid in enumerate(ids):
         shape_dir = data / sid
@@ -511,8 +549,9 @@ def evaluate_split(
         surface = np.load(shape_dir / "eval.npz")["surface_points"][:CAMERA_POINTS].astype(np.float64)
         records = json.loads((shape_dir / "views.json").read_text())["views"]
         for v in select_views(len(records), views, view_seed, sid):
+            turns = None if symmetries is None else symmetries.get(sid)
             row = evaluate_view(
-                model, shape_dir, records[v], options, gt, surface, yaw_align, tuple(cameras), framing, emd
+                model, shape_dir, records[v], options, gt, surface, yaw_align, tuple(cameras), framing, emd, turns
             )
             row["family"] = family_name(row["category"], (families or {}).get(sid)) if families else None
             if by_shape:

@@ -78,6 +78,34 @@ def test_fixed_selection_takes_an_earlier_runs_shapes(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
+# camera errors
+
+
+def test_symmetric_d2d_takes_the_nearest_turned_copy_of_the_true_camera():
+    """A camera turned half-way round the object: plain d_2D is large; for a shape symmetric
+    under that turn the symmetry-aware d_2D is 0, for one that is not it stays the plain one."""
+    from types import SimpleNamespace
+
+    from disn_cli import conventions as cv
+    from models.symmetry import turn_about_up
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-0.4, 0.4, (256, 3))
+    K = np.asarray(cv.intrinsics(137), np.float64)
+    RT_gt = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 2.5]])
+    RT_turned = np.concatenate([RT_gt[:, :3] @ turn_about_up(180), RT_gt[:, 3:]], axis=1)
+    framing = SimpleNamespace(scale=1.0, offset_px=(0.0, 0.0))
+    plain = evaluate.d2d_original(points, K, RT_turned, framing, K, RT_gt)
+    assert plain > 5.0
+    assert evaluate.d2d_symmetric(points, K, RT_turned, framing, K, RT_gt, [0, 180]) == pytest.approx(0, abs=1e-9)
+    assert evaluate.d2d_symmetric(points, K, RT_turned, framing, K, RT_gt, [0, 90, 180, 270]) == pytest.approx(
+        0, abs=1e-9
+    )
+    assert evaluate.d2d_symmetric(points, K, RT_turned, framing, K, RT_gt, [0]) == pytest.approx(plain)
+    assert evaluate.d2d_symmetric(points, K, RT_gt, framing, K, RT_gt, [0, 180]) == pytest.approx(0, abs=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
 # the independent scorer
 
 
@@ -197,11 +225,29 @@ def test_suite_end_to_end(tiny_set, tmp_path):
             s = r[label]
             assert s is None or 0 <= s["indep"]["iou_pct"] <= 100
         assert r["family"].startswith("chair:") and r["d2d_px"] >= 0
+        # generate records the shapes' turn symmetries, so every synthetic view has the symmetry-aware figure
+        assert 0 <= r["d2d_sym_px"] <= r["d2d_px"] + 1e-9
     split = "heldout" if synthetic["shape_ids"]["heldout"] else "test"
     assert "thin mean" in synthetic["independent"][split]
     assert list(result["calibration"]["levels"]) == ["0.0", "-0.005"] or not result["calibration"]["levels"]
     text = (out / "results.md").read_text()
     assert "in-family (test) vs held-out families" in text
+    assert "symmetry-aware d_2D px" in text
+    # the same views' camera errors recomputed from the camera network alone match the suite's
+    script = ROOT / "scripts" / "draw_camera_errors.py"
+    argv = [
+        "--results",
+        str(out / "results.json"),
+        "--model",
+        str(ROOT / "disn_cli" / "weights"),
+        "--data",
+        str(tiny_set),
+    ]
+    printed = subprocess.run([sys.executable, str(script), *argv], check=True, capture_output=True, text=True).stdout
+    assert "first model's d_2D within 0.000 px of the file's" in printed
+    mean_row = next(line for line in printed.splitlines() if line.startswith("| mean | 2 |"))
+    plain, aware = (float(x) for x in mean_row.split("|")[3].split("/"))
+    assert aware <= plain + 1e-9 and plain == pytest.approx(np.mean([r["d2d_px"] for r in rows]), abs=0.01)
     if "car" in parts:
         car = result["car"]["summary"]
         assert car["n"] == 1 and car["mask_fraction_gt_min"] > 0.99

@@ -34,9 +34,9 @@ def test_manifest_checks_out_and_is_small():
 # Regression guards on the shipped model, as a user checks a reconstruction, at the tests' 64^3: the
 # mesh against the example's own ground truth (F-score at 5 % of the cube, `disn evaluate`), its
 # silhouette through its own estimated camera against the input's foreground, and the int8 point
-# part against fp32.  The shipped model (0.9.0) measures F@5% 0.972 (chair) / 0.469 (sofa),
-# silhouette IoU 0.80 / 0.74 (its SDF network, trained through camera errors, does not bend the
-# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.974
+# part against fp32.  The shipped model (0.10.0) measures F@5% 0.971 (chair) / 0.464 (sofa),
+# silhouette IoU 0.74 / 0.72 (its SDF network, trained through camera errors, does not bend the
+# sofa to the estimated camera's outline: docs/MODEL_CARD.md); int8 vs fp32 volume IoU 0.975
 # (chair); docs/MODEL_CARD.md has the 128^3 figures.  The F-score and silhouette bounds sit
 # 0.05-0.06 below, the int8 bound at about twice the shipped model's volume difference: float differences between
 # machines change the field far less than the int8 weights do, and those move the chair's F@5% by
@@ -44,8 +44,8 @@ def test_manifest_checks_out_and_is_small():
 # broken quantisation fall below.  They are re-measured for a new shipped model.
 CHAIR_MIN_FSCORE5 = 0.92
 EXAMPLE_GUARDS = {  # name: (minimum F@5% against the ground truth, minimum silhouette IoU)
-    "chair.png": (CHAIR_MIN_FSCORE5, 0.74),
-    "sofa.jpg": (0.41, 0.68),
+    "chair.png": (CHAIR_MIN_FSCORE5, 0.68),
+    "sofa.jpg": (0.41, 0.66),
 }
 INT8_MIN_VOLUME_IOU = 0.94
 

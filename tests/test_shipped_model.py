@@ -40,7 +40,7 @@ def test_manifest_checks_out_and_is_small():
 # (chair); docs/MODEL_CARD.md has the 128^3 figures.  The F-score and silhouette bounds sit
 # 0.05-0.06 below, the int8 bound at about twice the shipped model's volume difference: float differences between
 # machines change the field far less than the int8 weights do, and those move the chair's F@5% by
-# 0.001, while a clearly worse shape network, a camera network that places the mesh wrongly or a
+# 0.012, while a clearly worse shape network, a camera network that places the mesh wrongly or a
 # broken quantisation fall below.  They are re-measured for a new shipped model.
 CHAIR_MIN_FSCORE5 = 0.92
 EXAMPLE_GUARDS = {  # name: (minimum F@5% against the ground truth, minimum silhouette IoU)

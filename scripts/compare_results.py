@@ -80,8 +80,9 @@ def main(argv: list[str] | None = None) -> int:
         shared += 1
         for metric, label in METRICS:
             n, b, c, d, se = paired(base[key], candidate[key], metric)
-            ratio = d / se if se > 0 else float("nan")
-            print(f"| {key[0]} | {key[1]} | {n} | {label} | {b:.3f} | {c:.3f} | {d:+.3f} | {se:.3f} | {ratio:+.2f} |")
+            # identical rows (the ground-truth camera's of two models with one SDF network) have no spread
+            ratio = f"{d / se:+.2f}" if se > 0 else "-"
+            print(f"| {key[0]} | {key[1]} | {n} | {label} | {b:.3f} | {c:.3f} | {d:+.3f} | {se:.3f} | {ratio} |")
         if unpaired:
             print(f"({key[0]}/{key[1]}: {unpaired} rows in only one file, left out)")
     if not shared:

@@ -47,6 +47,7 @@ def test_rows_pair_by_shape_not_by_order(tmp_path):
     assert done.returncode == 0, done.stderr
     iou_row = next(line for line in done.stdout.splitlines() if "IoU" in line and "heldout" in line)
     assert "+0.000" in iou_row
+    assert iou_row.endswith("| 0.000 | - |")  # no spread, so no ratio to it
 
 
 def test_different_draws_and_bad_files_are_refused_in_one_line(tmp_path):

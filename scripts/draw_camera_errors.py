@@ -29,17 +29,25 @@ from disn_cli.runtime import Model  # noqa: E402
 from models.evaluate import CAMERA_POINTS, d2d_original, d2d_symmetric, load_symmetries  # noqa: E402
 
 
-def view_errors(model: Model, data: Path, row: dict, turns_deg: list[int]) -> tuple[float, float]:
-    """(d_2D px, symmetry-aware d_2D px) of one suite row's view under ``model``'s camera network."""
+def view_errors(models: list[Model], data: Path, row: dict, turns_deg: list[int]) -> list[tuple[float, float]]:
+    """[(d_2D px, symmetry-aware d_2D px)] of one suite row's view under each model's camera network;
+    the view's record, surface samples and prepared image are read once for all the models."""
     shape_dir = data / row["shape"]
     records = json.loads((shape_dir / "views.json").read_text())["views"]
     record = next(r for r in records if r["files"]["rgba"] == row["view"])
     surface = np.load(shape_dir / "eval.npz")["surface_points"][:CAMERA_POINTS].astype(np.float64)
     K_gt, RT_gt = np.asarray(record["K"], np.float64), np.asarray(record["RT"], np.float64)
-    prepared = prepare(shape_dir / row["view"], shape_dir.name, Options(color=False), model.image_size_px)
-    RT_est = model.estimate_camera(prepared.model_rgb)
-    args = (surface, model.K, RT_est, prepared.framing, K_gt, RT_gt)
-    return d2d_original(*args), d2d_symmetric(*args, turns_deg)
+    prepared_by_size = {}  # the CLI's re-crop depends only on the model's input size
+    errors = []
+    for model in models:
+        size = model.image_size_px
+        if size not in prepared_by_size:
+            prepared_by_size[size] = prepare(shape_dir / row["view"], shape_dir.name, Options(color=False), size)
+        prepared = prepared_by_size[size]
+        RT_est = model.estimate_camera(prepared.model_rgb)
+        args = (surface, model.K, RT_est, prepared.framing, K_gt, RT_gt)
+        errors.append((d2d_original(*args), d2d_symmetric(*args, turns_deg)))
+    return errors
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,16 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     models = [Model(path, threads=args.threads, spinning=False) for path in args.model]
     print(f"Camera errors on the synthetic views of {args.results} (px of the input view; d_2D / symmetry-aware)")
     for split, rows in rows_by_split.items():
-        # {group: [(model index, d2d, d2d_sym)]}; the models take turns on each view
+        # {group: one list of (d2d, d2d_sym) per model}; the models take turns on each view
         groups: dict[str, list[list[tuple[float, float]]]] = defaultdict(lambda: [[] for _ in models])
         worst_mismatch = 0.0
         for row in rows:
-            for i, model in enumerate(models):
-                d2d, d2d_sym = view_errors(model, args.data, row, symmetries.get(row["shape"], [0]))
-                if i == 0:
-                    worst_mismatch = max(worst_mismatch, abs(d2d - row["d2d_px"]))
-                for group in ("mean", row["category"]):
-                    groups[group][i].append((d2d, d2d_sym))
+            errors = view_errors(models, args.data, row, symmetries.get(row["shape"], [0]))
+            worst_mismatch = max(worst_mismatch, abs(errors[0][0] - row["d2d_px"]))
+            for group in ("mean", row["category"]):
+                for i, pair in enumerate(errors):
+                    groups[group][i].append(pair)
         head = " | ".join(str(path) for path in args.model)
         print(f"\n{split} ({len(rows)} views; first model's d_2D within {worst_mismatch:.3f} px of the file's)\n")
         print(f"| group | n | {head} |")
